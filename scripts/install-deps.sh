@@ -1,0 +1,49 @@
+#!/bin/sh
+# Installs every Debian 12 package posetalk needs to build, run, test and
+# benchmark. Idempotent and non-interactive: safe to run on a bare minbase
+# system (as root, or as a user with sudo) and safe to run again.
+set -eu
+
+PACKAGES="
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  libavformat-dev libavcodec-dev libavutil-dev libswresample-dev libswscale-dev
+  ffmpeg
+  libembree-dev libtbb-dev
+  libopenimageio-dev libopenexr-dev openimageio-tools
+  libtorch-dev libopenblas0-openmp
+  libeigen3-dev
+  libespeak-ng-dev espeak-ng-data
+  libmatio-dev libsvm-dev libfftw3-dev
+  nlohmann-json3-dev libcli11-dev libfmt-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+"
+
+if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+
+# (openimageio-tools: Debian's OpenImageIO CMake config refers to its binaries.)
+# Skip the network when everything is already there (dpkg-query is cheap).
+missing=""
+for p in $PACKAGES; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing="$missing $p"
+  fi
+done
+
+if [ -n "$missing" ]; then
+  echo "install-deps: installing:$missing" >&2
+  $SUDO apt-get update -q
+  # shellcheck disable=SC2086
+  $SUDO apt-get install -y -q --no-install-recommends $missing
+fi
+
+# LibTorch on Debian's reference BLAS is 13-30x slower than on OpenBLAS:
+# make the OpenMP OpenBLAS the provider of libblas.so.3 and liblapack.so.3.
+arch=$(dpkg-architecture -qDEB_HOST_MULTIARCH 2>/dev/null || echo x86_64-linux-gnu)
+for lib in libblas.so.3 liblapack.so.3; do
+  alt="/usr/lib/$arch/openblas-openmp/$lib"
+  if [ -e "$alt" ]; then
+    $SUDO update-alternatives --set "$lib-$arch" "$alt" >/dev/null 2>&1 || true
+  fi
+done
+echo "install-deps: all packages present" >&2

@@ -1,0 +1,57 @@
+// The subcommands of DESIGN.md whose modules are not built yet. Each says in
+// --help what it will do and, when run, says plainly that it is not built and
+// exits nonzero: no placeholder output.
+#include "src/app/commands.h"
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace {
+
+struct Planned {
+  const char* parent;  // nullptr for a top-level command
+  const char* name;
+  const char* what;
+  const char* issue;
+};
+
+constexpr Planned kPlanned[] = {
+    {nullptr, "render", "Ray-trace a pose + coefficient sequence into frames (PNG/JPEG/EXR, AOVs)",
+     "the renderer, issue 3"},
+    {nullptr, "features", "Compute the 29-D per-frame audio features of a speech file as NPY",
+     "audio features, issue 4"},
+    {"dataset", "synth", "Build a dataset of synthetic speakers with espeak-ng speech",
+     "the dataset, issue 4"},
+    {"dataset", "import", "Import a video with OpenFace poses and Deep3DFaceRecon coefficients",
+     "the dataset, issue 4"},
+    {nullptr, "train", "Train PoseGAN, PGFace or vid2vid on a dataset", "learning, issues 5 and 6"},
+    {nullptr, "finetune", "Personalize PoseGAN and PGFace to a new speaker from minutes of video",
+     "learning, issue 5"},
+    {nullptr, "predict", "Write the pose CSV and coefficient NPY for an audio file, no rendering",
+     "learning, issue 5"},
+    {nullptr, "eval", "Print the paper's evaluation tables on a dataset's test split",
+     "evaluation, issue 5"},
+    {nullptr, "figures", "Make the paper's figures from evaluation results", "evaluation, issue 5"},
+    {"model", "info", "Print a face model's sizes, modes and regions", "face models, issue 3"},
+    {"model", "import", "Convert an ICT-FaceKit folder or BFM .mat into posetalk's model format",
+     "face models, issue 3"},
+};
+
+}  // namespace
+
+void addPlannedCommands(CLI::App& app) {
+  CLI::App* dataset = app.add_subcommand("dataset", "Build or import person-specific datasets");
+  CLI::App* model = app.add_subcommand("model", "Inspect and import morphable face models");
+  dataset->require_subcommand(1);
+  model->require_subcommand(1);
+  for (const Planned& p : kPlanned) {
+    CLI::App* parent = &app;
+    if (p.parent) parent = std::string(p.parent) == "dataset" ? dataset : model;
+    CLI::App* cmd = parent->add_subcommand(p.name, std::string(p.what) + "\nNot built yet (" +
+                                                       p.issue + ").");
+    cmd->allow_extras();
+    const std::string issue = p.issue;
+    cmd->callback([issue] { fail("not built yet ({}); nothing was done", issue); });
+  }
+}
+
+}  // namespace posetalk

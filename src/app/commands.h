@@ -1,0 +1,27 @@
+// The `posetalk` subcommands. Each add*Command registers its options on the
+// CLI11 app and a callback that runs it; the callbacks only parse and wire:
+// the work is done by the modules.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <cstdint>
+
+namespace posetalk {
+
+// Options every subcommand shares (they may be given before or after it).
+struct GlobalOptions {
+  bool quiet = false;
+  bool verbose = false;
+  int threads = 0;      // 0: all cores
+  uint64_t seed = 0;
+};
+GlobalOptions& globalOptions();
+
+void addMuxCommand(CLI::App& app);
+void addSynthCommand(CLI::App& app);
+// Subcommands of DESIGN.md whose modules are not built yet: they explain what
+// they will do in --help and refuse to run.
+void addPlannedCommands(CLI::App& app);
+
+}  // namespace posetalk

@@ -1,0 +1,70 @@
+#include "src/app/encoding_options.h"
+
+#include <cmath>
+
+#include "src/app/commands.h"
+#include "src/audio/audio_decoder.h"
+#include "src/core/progress.h"
+#include "src/video/av_sync.h"
+
+namespace posetalk {
+
+void addEncodingOptions(CLI::App& cmd, EncodingOptions& o) {
+  cmd.add_option("--fps", o.fps, "Video frame rate: 30, 25, 29.97, 30000/1001, ...")
+      ->capture_default_str();
+  cmd.add_option("--crf", o.crf, "H.264 quality: 0 lossless .. 51 worst; 18 looks lossless")
+      ->capture_default_str();
+  cmd.add_option("--preset", o.preset, "x264 speed/size trade-off: ultrafast .. veryslow")
+      ->capture_default_str();
+  cmd.add_option("--encoder-threads", o.encoderThreads,
+                 "x264 threads; part of the encoding settings because x264's bytes depend on it")
+      ->capture_default_str();
+  cmd.add_option("--audio-bitrate", o.audioBitrateKbps, "AAC bit rate in kbit/s")
+      ->check(CLI::Range(16, 512))
+      ->capture_default_str();
+}
+
+void applyGlobalOptions() {
+  const GlobalOptions& g = globalOptions();
+  ProgressBar::setQuiet(g.quiet);
+  setFfmpegLogVerbose(g.verbose);
+}
+
+MuxResult runMux(const MuxJob& job) {
+  Mp4WriterSettings settings;
+  settings.fps = parseFrameRate(job.encoding.fps);
+  settings.crf = job.encoding.crf;
+  settings.preset = job.encoding.preset;
+  settings.encoderThreads = job.encoding.encoderThreads;
+  settings.audioBitrate = job.encoding.audioBitrateKbps * 1000;
+  settings.width = job.width;
+  settings.height = job.height;
+  validateEncoderSettings(settings);
+
+  // The sound track keeps the file's own rate (and stereo), not the 16 kHz
+  // mono the models listen to.
+  AudioDecoder probe(job.audioPath);
+  AudioFormat format = AudioDecoder::mp4FormatFor(probe.info());
+  AudioDecoder audio(job.audioPath, format);
+  settings.audioSampleRate = format.sampleRate;
+  settings.audioChannels = format.channels;
+
+  Mp4Writer writer(job.outputPath, settings);
+  const double estimate = audio.info().durationSeconds;
+  ProgressBar progress(job.progressLabel,
+                       estimate > 0 ? int64_t(std::ceil(estimate * settings.fps.value())) : 0,
+                       "frames", true);
+  SyncedWriteStats stats = writeSynchronized(
+      writer, [&](float* buf, size_t n) { return audio.read(buf, n); }, job.frameAt,
+      [&](int64_t done) { progress.update(done); });
+  writer.finish();
+  progress.finish();
+
+  MuxResult result;
+  result.frames = stats.frames;
+  result.audioSeconds = double(stats.audioFrames) / settings.audioSampleRate;
+  result.videoSeconds = double(stats.frames) / settings.fps.value();
+  return result;
+}
+
+}  // namespace posetalk

@@ -1,0 +1,47 @@
+// The encoding options `mux` and `synth` share, and the step both end with:
+// the audio file decoded at its own rate and written with the frames, in lockstep.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+#include "src/video/mp4_writer.h"
+
+namespace posetalk {
+
+struct EncodingOptions {
+  std::string fps = "30";
+  int crf = 18;
+  std::string preset = "medium";
+  int encoderThreads = 4;
+  int audioBitrateKbps = 160;
+};
+
+void addEncodingOptions(CLI::App& cmd, EncodingOptions& options);
+
+// Applies --quiet/--verbose; called first by every command.
+void applyGlobalOptions();
+
+struct MuxJob {
+  std::string audioPath;
+  std::string outputPath;
+  int width = 0, height = 0;
+  EncodingOptions encoding;
+  std::string progressLabel;
+  // Frame i as width*height*3 RGB bytes; `audio` is the sound of the frame's
+  // last 1/fps seconds and before (for frames drawn from the audio).
+  std::function<const uint8_t*(int64_t i)> frameAt;
+};
+
+struct MuxResult {
+  int64_t frames = 0;
+  double audioSeconds = 0, videoSeconds = 0;
+};
+
+// Opens the audio (failing early on bad input), the output (failing early on
+// an unwritable folder), writes everything and renames the MP4 into place.
+MuxResult runMux(const MuxJob& job);
+
+}  // namespace posetalk

@@ -1,0 +1,101 @@
+#include "src/core/atomic_output.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace {
+
+// A fixed table the signal handler can walk without locks or allocation.
+constexpr int kSlots = 64;
+constexpr int kPathMax = 4096;
+char g_paths[kSlots][kPathMax];
+std::atomic<bool> g_used[kSlots];
+
+int registerTemp(const std::string& path) {
+  if (path.size() >= static_cast<size_t>(kPathMax)) return -1;
+  for (int i = 0; i < kSlots; ++i) {
+    bool expected = false;
+    if (g_used[i].compare_exchange_strong(expected, true)) {
+      std::memcpy(g_paths[i], path.c_str(), path.size() + 1);
+      return i;
+    }
+  }
+  return -1;  // table full: the file is still removed by the destructor
+}
+
+void unregisterTemp(int slot) {
+  if (slot >= 0) g_used[slot].store(false);
+}
+
+extern "C" void removeTempsAndExit(int sig) {
+  for (int i = 0; i < kSlots; ++i) {
+    if (g_used[i].load()) unlink(g_paths[i]);
+  }
+  _exit(128 + sig);
+}
+
+}  // namespace
+
+AtomicOutput::AtomicOutput(const std::string& target, const std::string& option)
+    : target_(target) {
+  namespace fs = std::filesystem;
+  if (target.empty()) fail("{}: the output path is empty", option);
+  std::error_code ec;
+  if (fs::is_directory(target, ec)) fail("{} {}: is a folder, expected a file name", option, target);
+  fs::path p(target);
+  fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  if (!fs::exists(dir, ec)) fail("{} {}: folder {} does not exist", option, target, dir.string());
+  if (!fs::is_directory(dir, ec)) fail("{} {}: {} is not a folder", option, target, dir.string());
+
+  static std::atomic<unsigned> counter{0};
+  std::string name = p.filename().string();
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    std::string candidate = (dir / fmt::format(".{}.{}-{}.tmp", name, getpid(), counter++)).string();
+    int fd = open(candidate.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd >= 0) {
+      close(fd);
+      temp_ = candidate;
+      slot_ = registerTemp(temp_);
+      return;
+    }
+    if (errno != EEXIST) {
+      fail("{} {}: cannot write to folder {}: {}", option, target, dir.string(),
+           std::strerror(errno));
+    }
+  }
+  fail("{} {}: cannot create a temporary file in {}", option, target, dir.string());
+}
+
+AtomicOutput::~AtomicOutput() {
+  if (!committed_ && !temp_.empty()) unlink(temp_.c_str());
+  unregisterTemp(slot_);
+}
+
+void AtomicOutput::commit() {
+  POSETALK_CHECK(!committed_);
+  if (std::rename(temp_.c_str(), target_.c_str()) != 0) {
+    fail("-o {}: cannot rename the finished file into place: {}", target_, std::strerror(errno));
+  }
+  committed_ = true;
+  unregisterTemp(slot_);
+  slot_ = -1;
+}
+
+void installCleanupSignalHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = removeTempsAndExit;
+  sigemptyset(&sa.sa_mask);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &sa, nullptr);
+}
+
+}  // namespace posetalk

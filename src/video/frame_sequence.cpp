@@ -1,0 +1,179 @@
+#include "src/video/frame_sequence.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <regex>
+
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace fs = std::filesystem;
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+// "frame2" < "frame10": runs of digits compare by value.
+bool naturalLess(const std::string& a, const std::string& b) {
+  size_t i = 0, j = 0;
+  while (i < a.size() && j < b.size()) {
+    if (std::isdigit(static_cast<unsigned char>(a[i])) &&
+        std::isdigit(static_cast<unsigned char>(b[j]))) {
+      size_t i2 = i, j2 = j;
+      while (i2 < a.size() && std::isdigit(static_cast<unsigned char>(a[i2]))) ++i2;
+      while (j2 < b.size() && std::isdigit(static_cast<unsigned char>(b[j2]))) ++j2;
+      std::string na = a.substr(i, i2 - i), nb = b.substr(j, j2 - j);
+      na.erase(0, std::min(na.find_first_not_of('0'), na.size()));
+      nb.erase(0, std::min(nb.find_first_not_of('0'), nb.size()));
+      if (na.size() != nb.size()) return na.size() < nb.size();
+      if (na != nb) return na < nb;
+      i = i2;
+      j = j2;
+    } else {
+      if (a[i] != b[j]) return a[i] < b[j];
+      ++i;
+      ++j;
+    }
+  }
+  return a.size() - i < b.size() - j;
+}
+
+float srgbEncode(float linear) {
+  if (!(linear > 0.0f)) return 0.0f;  // also maps NaN to black
+  if (linear >= 1.0f) return 1.0f;
+  return linear <= 0.0031308f ? 12.92f * linear : 1.055f * std::pow(linear, 1.0f / 2.4f) - 0.055f;
+}
+
+// The regex for a frame pattern's file name, or "" if it has no frame number.
+std::string patternRegex(const std::string& name) {
+  static const std::regex hashes("#+");
+  static const std::regex printfNumber("%0?([0-9]*)d");
+  std::smatch m;
+  std::string prefix, suffix;
+  if (std::regex_search(name, m, hashes) || std::regex_search(name, m, printfNumber)) {
+    prefix = m.prefix();
+    suffix = m.suffix();
+  } else {
+    return "";
+  }
+  auto escape = [](const std::string& s) {
+    static const std::regex special(R"([.^$|()\[\]{}*+?\\])");
+    return std::regex_replace(s, special, R"(\$&)");
+  };
+  return escape(prefix) + "([0-9]+)" + escape(suffix);
+}
+
+}  // namespace
+
+bool isFrameImageFile(const std::string& path) {
+  std::string ext = lower(fs::path(path).extension().string());
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".exr";
+}
+
+FrameSequence::FrameSequence(const std::string& spec, const std::string& option) {
+  std::error_code ec;
+  if (fs::is_directory(spec, ec)) {
+    for (const auto& entry : fs::directory_iterator(spec, ec)) {
+      if (entry.is_regular_file(ec) && isFrameImageFile(entry.path().string())) {
+        paths_.push_back(entry.path().string());
+      }
+    }
+    if (ec) fail("{} {}: cannot list the folder: {}", option, spec, ec.message());
+    std::sort(paths_.begin(), paths_.end(), naturalLess);
+    if (paths_.empty()) fail("{} {}: the folder holds no frames (PNG, JPEG or EXR files)", option, spec);
+  } else {
+    fs::path p(spec);
+    std::string re = patternRegex(p.filename().string());
+    if (re.empty()) {
+      if (fs::exists(spec, ec)) {
+        fail("{} {}: expected a folder of frames or a pattern such as frame.####.png", option,
+             spec);
+      }
+      fail("{} {}: no such folder", option, spec);
+    }
+    fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    if (!fs::is_directory(dir, ec)) fail("{} {}: folder {} does not exist", option, spec, dir.string());
+    const std::regex rx(re);
+    std::vector<std::pair<long long, std::string>> numbered;
+    for (const auto& entry : fs::directory_iterator(dir, ec)) {
+      std::smatch m;
+      std::string name = entry.path().filename().string();
+      if (entry.is_regular_file(ec) && std::regex_match(name, m, rx)) {
+        numbered.emplace_back(std::stoll(m[1].str()), entry.path().string());
+      }
+    }
+    std::sort(numbered.begin(), numbered.end());
+    for (auto& n : numbered) paths_.push_back(n.second);
+    if (paths_.empty()) fail("{} {}: no file matches the pattern", option, spec);
+  }
+
+  auto in = OIIO::ImageInput::open(paths_[0]);
+  if (!in) fail("{}: cannot be read as an image ({})", paths_[0], OIIO::geterror());
+  width_ = in->spec().width;
+  height_ = in->spec().height;
+  if (width_ <= 0 || height_ <= 0) fail("{}: the image has no pixels", paths_[0]);
+  if (width_ > 16384 || height_ > 16384) {
+    fail("{}: {}x{} is larger than H.264 allows (16384 pixels a side)", paths_[0], width_, height_);
+  }
+}
+
+namespace {
+void checkSize(const std::string& file, const OIIO::ImageSpec& spec, const std::string& first,
+               int width, int height) {
+  if (spec.width != width || spec.height != height) {
+    fail("{}: is {}x{}, but the first frame ({}) is {}x{}; all frames must be the same size", file,
+         spec.width, spec.height, first, width, height);
+  }
+}
+}  // namespace
+
+void FrameSequence::checkAll() const {
+  for (const std::string& file : paths_) {
+    auto in = OIIO::ImageInput::open(file);
+    if (!in) fail("{}: cannot be read as an image ({})", file, OIIO::geterror());
+    checkSize(file, in->spec(), paths_[0], width_, height_);
+  }
+}
+
+void FrameSequence::read(size_t i, std::vector<uint8_t>& rgb) const {
+  const std::string& file = paths_.at(i);
+  auto in = OIIO::ImageInput::open(file);
+  if (!in) fail("{}: cannot be read as an image ({})", file, OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  checkSize(file, spec, paths_[0], width_, height_);
+  const int nch = spec.nchannels;
+  const size_t pixels = size_t(width_) * size_t(height_);
+  rgb.resize(pixels * 3);
+  auto channel = [nch](size_t px, int c) { return px * size_t(nch) + size_t(nch >= 3 ? c : 0); };
+
+  const bool linear = spec.format.is_floating_point() &&
+                      !OIIO::Strutil::iequals(spec.get_string_attribute("oiio:ColorSpace"), "sRGB");
+  if (linear) {
+    std::vector<float> data(pixels * size_t(nch));
+    if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, data.data())) {
+      fail("{}: cannot read its pixels ({})", file, in->geterror());
+    }
+    for (size_t px = 0; px < pixels; ++px) {
+      for (int c = 0; c < 3; ++c) {
+        rgb[px * 3 + size_t(c)] =
+            static_cast<uint8_t>(std::lround(srgbEncode(data[channel(px, c)]) * 255.0f));
+      }
+    }
+  } else {
+    std::vector<uint8_t> data(pixels * size_t(nch));
+    if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::UINT8, data.data())) {
+      fail("{}: cannot read its pixels ({})", file, in->geterror());
+    }
+    for (size_t px = 0; px < pixels; ++px) {
+      for (int c = 0; c < 3; ++c) rgb[px * 3 + size_t(c)] = data[channel(px, c)];
+    }
+  }
+}
+
+}  // namespace posetalk

@@ -1,0 +1,67 @@
+// The MP4 at the end of the pipeline: H.264 (libx264, yuv420p) video plus the
+// original speech as AAC, with the index at the front (+faststart) so players
+// can start before the download ends.
+//
+// Timestamps come from integer counters: frame i has pts i in a 1/fps time
+// base, audio sample n has pts n in a 1/rate time base, so the two streams
+// cannot drift apart however long the video is. The file is written under a
+// temporary name beside the target and renamed by finish(); a writer
+// destroyed without finish() (an error, a kill) leaves nothing at the target.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace posetalk {
+
+struct FrameRate {
+  int num = 30, den = 1;
+  double value() const { return double(num) / den; }
+};
+
+// "30", "29.97", "30000/1001", "ntsc", ...; throws Error naming `option` if
+// it is not a positive rate of at most 1000 fps.
+FrameRate parseFrameRate(const std::string& text, const std::string& option = "--fps");
+
+struct Mp4WriterSettings {
+  int width = 0, height = 0;  // of the RGB frames given; odd sizes are padded to even
+  FrameRate fps;
+  int crf = 18;                  // x264 constant rate factor, 0 (lossless) to 51
+  std::string preset = "medium"; // x264 preset, ultrafast ... placebo
+  // x264's thread count changes its output bytes, so it is an encoding
+  // setting of its own, not --threads: the same settings give the same file.
+  int encoderThreads = 4;
+  int audioSampleRate = 48000;
+  int audioChannels = 1;  // 1 or 2; 0 writes a video without sound
+  int audioBitrate = 160000;
+};
+
+// Checks crf and preset; throws Error naming the option.
+void validateEncoderSettings(const Mp4WriterSettings& settings);
+
+class Mp4Writer {
+ public:
+  Mp4Writer(const std::string& path, const Mp4WriterSettings& settings);
+  ~Mp4Writer();
+  Mp4Writer(const Mp4Writer&) = delete;
+  Mp4Writer& operator=(const Mp4Writer&) = delete;
+
+  // One frame of width x height RGB24 pixels, rows `stride` bytes apart.
+  void writeFrame(const uint8_t* rgb, ptrdiff_t stride);
+  // `frames` frames of interleaved float audio at the settings' rate.
+  void writeAudio(const float* interleaved, size_t frames);
+  // Flushes the encoders, writes the index, and renames the file into place.
+  void finish();
+
+  int64_t framesWritten() const;
+  int64_t audioFramesWritten() const;
+  const Mp4WriterSettings& settings() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace posetalk
