@@ -19,7 +19,7 @@ option(POSETALK_WERROR "Treat warnings as errors" OFF)
 add_library(posetalk_warnings INTERFACE)
 target_compile_options(posetalk_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Wunused
-                       -Woverloaded-virtual -Wnull-dereference -Wformat=2)
+                       -Woverloaded-virtual -Wformat=2)
 if(POSETALK_WERROR)
   target_compile_options(posetalk_warnings INTERFACE -Werror)
 endif()

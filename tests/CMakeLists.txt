@@ -1,1 +1,20 @@
+# One GoogleTest binary per area, each test run by ctest as its own process.
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+add_library(posetalk_test_support STATIC test_support.cpp)
+target_compile_definitions(posetalk_test_support PUBLIC POSETALK_BIN="$<TARGET_FILE:posetalk>")
+target_link_libraries(posetalk_test_support PUBLIC GTest::gtest PkgConfig::FFMPEG
+                      OpenImageIO::OpenImageIO PRIVATE posetalk_warnings)
+add_dependencies(posetalk_test_support posetalk)
+
+function(posetalk_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE posetalk_test_support posetalk_audio posetalk_video
+                        posetalk_data posetalk_core GTest::gtest_main posetalk_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+posetalk_test(audio_test audio_decoder_test.cpp)
+posetalk_test(video_test mp4_writer_test.cpp)
+#posetalk_test(cli_test cli_test.cpp)

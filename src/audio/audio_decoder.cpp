@@ -100,6 +100,7 @@ struct AudioDecoder::Impl {
   size_t pendingPos = 0;       // in frames
   bool demuxDone = false, decoderDone = false, finished = false;
   int64_t framesRead = 0;
+  int64_t frameLimit = -1;  // output frames the container declares, when exact
   int decodeErrors = 0;
 
   ~Impl() {
@@ -255,6 +256,13 @@ AudioDecoder::AudioDecoder(const std::string& path, AudioFormat output)
     d.info.durationSeconds = double(d.format->duration) / AV_TIME_BASE;
   }
   if (d.info.sampleRate <= 0) fail("{}: its audio stream has no sample rate", path);
+  // MP4/MOV store the exact length in the edit list, but FFmpeg only trims the
+  // encoder's priming at the start, not its padding at the end (up to 1023
+  // samples of AAC): end the sound where the file says it ends.
+  if (d.info.container.rfind("mov,mp4", 0) == 0 && st->duration != AV_NOPTS_VALUE &&
+      st->duration > 0) {
+    d.frameLimit = av_rescale_q(st->duration, st->time_base, AVRational{1, output.sampleRate});
+  }
 
   d.packet = av_packet_alloc();
   d.frame = av_frame_alloc();
@@ -276,6 +284,10 @@ int64_t AudioDecoder::framesRead() const { return impl_->framesRead; }
 size_t AudioDecoder::read(float* out, size_t maxFrames) {
   Impl& d = *impl_;
   size_t done = 0;
+  if (d.frameLimit >= 0) {
+    maxFrames = size_t(std::max<int64_t>(0, std::min<int64_t>(int64_t(maxFrames),
+                                                              d.frameLimit - d.framesRead)));
+  }
   while (done < maxFrames) {
     d.fill();
     size_t n = std::min(maxFrames - done, d.pendingFrames());
