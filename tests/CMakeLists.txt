@@ -17,4 +17,4 @@ endfunction()
 
 posetalk_test(audio_test audio_decoder_test.cpp)
 posetalk_test(video_test mp4_writer_test.cpp)
-#posetalk_test(cli_test cli_test.cpp)
+posetalk_test(cli_test cli_test.cpp)

@@ -4,6 +4,9 @@
 #include "src/app/commands.h"
 #include "src/core/error.h"
 
+#include <string>
+#include <vector>
+
 namespace posetalk {
 namespace {
 
@@ -38,6 +41,28 @@ constexpr Planned kPlanned[] = {
 
 }  // namespace
 
+std::string plannedCommandIn(int argc, char** argv) {
+  // The command words are the arguments that are not options or option values.
+  std::vector<std::string> words;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    if (a == "-h" || a == "--help") return "";  // --help works as usual
+    if (a == "--threads" || a == "--seed") {
+      ++i;
+      continue;
+    }
+    if (!a.empty() && a[0] != '-') words.push_back(a);
+  }
+  for (const Planned& p : kPlanned) {
+    if (p.parent ? (words.size() >= 2 && words[0] == p.parent && words[1] == p.name)
+                 : (!words.empty() && words[0] == p.name)) {
+      return std::string("posetalk ") + (p.parent ? std::string(p.parent) + " " : "") + p.name +
+             ": error: not built yet (" + p.issue + "); nothing was done";
+    }
+  }
+  return "";
+}
+
 void addPlannedCommands(CLI::App& app) {
   CLI::App* dataset = app.add_subcommand("dataset", "Build or import person-specific datasets");
   CLI::App* model = app.add_subcommand("model", "Inspect and import morphable face models");
@@ -48,7 +73,6 @@ void addPlannedCommands(CLI::App& app) {
     if (p.parent) parent = std::string(p.parent) == "dataset" ? dataset : model;
     CLI::App* cmd = parent->add_subcommand(p.name, std::string(p.what) + "\nNot built yet (" +
                                                        p.issue + ").");
-    cmd->allow_extras();
     const std::string issue = p.issue;
     cmd->callback([issue] { fail("not built yet ({}); nothing was done", issue); });
   }

@@ -76,6 +76,10 @@ int main(int argc, char** argv) {
   addMuxCommand(app);
   addPlannedCommands(app);
 
+  if (std::string planned = plannedCommandIn(argc, argv); !planned.empty()) {
+    std::fprintf(stderr, "%s\n", planned.c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

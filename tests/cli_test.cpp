@@ -1,0 +1,335 @@
+// The posetalk binary as users run it: mux and synth end to end, --help on
+// every subcommand, and every bad input answered by one line naming the file
+// or option, a nonzero exit, and nothing at the output path.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include <OpenImageIO/imageio.h>
+
+#include "src/audio/wav_writer.h"
+#include "tests/test_support.h"
+
+namespace posetalk {
+namespace {
+
+using test::quote;
+using test::ScratchDir;
+namespace fs = std::filesystem;
+
+// A speech-like test sound: a tone of `seconds` at 44.1 kHz stereo.
+std::string makeTone(const ScratchDir& dir, const std::string& name, double seconds) {
+  const std::string path = dir / name;
+  test::ffmpeg("-f lavfi -i sine=frequency=220:sample_rate=44100:duration=" +
+               std::to_string(seconds) + " -ac 2 -c:a pcm_s16le " + quote(path));
+  return path;
+}
+
+std::string makeFrames(const ScratchDir& dir, int count, int width = 64, int height = 48) {
+  const std::string frames = dir / "frames";
+  fs::create_directories(frames);
+  for (int i = 0; i < count; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/frame.%04d.png", i + 1);
+    test::writeSolidPng(frames + name, width, height, uint8_t(i * 5), 100, 150);
+  }
+  return frames;
+}
+
+void expectMatchingDurations(const std::string& mp4, double fps) {
+  test::MediaProbe p = test::probe(mp4);
+  const test::StreamProbe* v = p.find("video");
+  const test::StreamProbe* a = p.find("audio");
+  ASSERT_TRUE(v && a) << mp4;
+  EXPECT_EQ(v->codec, "h264");
+  EXPECT_EQ(a->codec, "aac");
+  EXPECT_EQ(v->pixelFormat, "yuv420p");
+  EXPECT_NEAR(v->durationSeconds, a->durationSeconds, 1.0 / fps);
+}
+
+TEST(Mux, FolderOfFramesAndSpeechMakeAnMp4) {
+  ScratchDir dir;
+  const std::string frames = makeFrames(dir, 45);
+  const std::string audio = makeTone(dir, "speech.wav", 1.5);
+  const std::string out = dir / "out.mp4";
+  test::CommandResult r = test::posetalk("mux --frames " + quote(frames) + " --audio " +
+                                         quote(audio) + " -o " + quote(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  expectMatchingDurations(out, 30);
+  const test::StreamProbe* a = test::probe(out).find("audio");
+  ASSERT_TRUE(a);
+  EXPECT_EQ(a->sampleRate, 44100);  // the sound track keeps the speech's own rate
+  EXPECT_EQ(a->channels, 2);
+  // ffprobe, the tool users check with, agrees.
+  test::CommandResult probe = test::run(
+      "ffprobe -v error -show_entries stream=codec_name -of csv=p=0 " + quote(out));
+  EXPECT_EQ(probe.out, "h264\naac\n");
+}
+
+TEST(Mux, PatternsSelectFramesByNumber) {
+  ScratchDir dir;
+  const std::string frames = makeFrames(dir, 12);
+  test::writeSolidPng(frames + "/other.png", 64, 48, 0, 0, 0);  // not matched by the pattern
+  const std::string audio = makeTone(dir, "a.wav", 0.4);
+  for (std::string pattern : {"frame.####.png", "frame.%04d.png"}) {
+    const std::string out = dir / "out.mp4";
+    test::CommandResult r = test::posetalk("mux --frames " + quote(frames + "/" + pattern) +
+                                           " --audio " + quote(audio) + " -o " + quote(out));
+    ASSERT_EQ(r.exitCode, 0) << pattern << ": " << r.err;
+    expectMatchingDurations(out, 30);
+    fs::remove(out);
+  }
+}
+
+TEST(Mux, TheAudioSetsTheLength) {
+  ScratchDir dir;
+  const std::string frames = makeFrames(dir, 10);
+  const std::string audio = makeTone(dir, "a.wav", 2.0);
+  const std::string out = dir / "out.mp4";
+  test::CommandResult r = test::posetalk("mux --fps 25 --frames " + quote(frames) + " --audio " +
+                                         quote(audio) + " -o " + quote(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("held the last frame"), std::string::npos) << r.err;
+  test::MediaProbe p = test::probe(out);
+  ASSERT_TRUE(p.find("video"));
+  EXPECT_NEAR(p.find("video")->durationSeconds, 2.0, 1.0 / 25);
+  expectMatchingDurations(out, 25);
+}
+
+TEST(Mux, ReadsLinearExrFrames) {
+  ScratchDir dir;
+  const std::string frames = dir / "exr";
+  fs::create_directories(frames);
+  std::vector<float> px(32 * 32 * 4, 0.5f);  // RGBA, linear 0.5 = sRGB 188
+  for (int i = 0; i < 5; ++i) {
+    const std::string path = frames + "/f" + std::to_string(i) + ".exr";
+    auto out = OIIO::ImageOutput::create(path);
+    ASSERT_TRUE(out);
+    ASSERT_TRUE(out->open(path, OIIO::ImageSpec(32, 32, 4, OIIO::TypeDesc::HALF)));
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::FLOAT, px.data()));
+    out->close();
+  }
+  const std::string out = dir / "out.mp4";
+  test::CommandResult r = test::posetalk("-q mux --frames " + quote(frames) + " --audio " +
+                                         quote(makeTone(dir, "a.wav", 0.2)) + " -o " + quote(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << "--quiet printed: " << r.err;
+  const std::string raw = dir / "f.gray";
+  test::ffmpeg("-i " + quote(out) + " -frames:v 1 -f rawvideo -pix_fmt gray " + quote(raw));
+  std::string y = test::readFile(raw);
+  ASSERT_FALSE(y.empty());
+  // Linear 0.5 is sRGB 188; ffmpeg's gray output expands the limited range back.
+  EXPECT_NEAR(uint8_t(y[y.size() / 2]), 188, 3);
+}
+
+TEST(Mux, SameBytesForAnyThreadCount) {
+  ScratchDir dir;
+  const std::string frames = makeFrames(dir, 20);
+  const std::string audio = makeTone(dir, "a.wav", 0.7);
+  for (const char* threads : {"1", "2"}) {
+    test::CommandResult r = test::posetalk(std::string("--threads ") + threads + " mux --frames " +
+                                           quote(frames) + " --audio " + quote(audio) + " -o " +
+                                           quote(dir / (std::string("t") + threads + ".mp4")));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  EXPECT_TRUE(test::readFile(dir / "t1.mp4") == test::readFile(dir / "t2.mp4"));
+}
+
+TEST(Synth, SpeaksTextIntoAnMp4) {
+  ScratchDir dir;
+  const std::string out = dir / "talk.mp4";
+  test::CommandResult r =
+      test::posetalk("synth --text 'Hello there.' --width 128 --height 96 -o " + quote(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  expectMatchingDurations(out, 30);
+  test::MediaProbe p = test::probe(out);
+  EXPECT_GT(p.find("audio")->durationSeconds, 0.4);
+  EXPECT_EQ(p.find("video")->width, 128);
+}
+
+TEST(Synth, TakesAnyAudioFile) {
+  ScratchDir dir;
+  const std::string audio = dir / "speech.m4a";
+  test::ffmpeg("-f lavfi -i sine=frequency=300:sample_rate=48000:duration=1 -c:a aac " +
+               quote(audio));
+  const std::string out = dir / "talk.mp4";
+  test::CommandResult r = test::posetalk("synth --audio " + quote(audio) +
+                                         " --width 64 --height 64 --fps 24 -o " + quote(out));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  expectMatchingDurations(out, 24);
+}
+
+TEST(Cli, EverySubcommandHasHelp) {
+  for (std::string cmd : {"", "synth", "mux", "render", "features", "dataset", "dataset synth",
+                          "dataset import", "train", "finetune", "predict", "eval", "figures",
+                          "model", "model info", "model import"}) {
+    test::CommandResult r = test::posetalk(cmd + " --help");
+    EXPECT_EQ(r.exitCode, 0) << cmd;
+    EXPECT_NE(r.out.find("Usage:"), std::string::npos) << cmd;
+  }
+}
+
+TEST(Cli, UnbuiltCommandsSaySoAndFail) {
+  for (std::string cmd : {"render", "features", "dataset synth", "train", "eval", "model info"}) {
+    test::CommandResult r = test::posetalk(cmd + " --anything");
+    EXPECT_NE(r.exitCode, 0) << cmd;
+    ASSERT_EQ(r.errLines().size(), 1u) << r.err;
+    EXPECT_NE(r.err.find("not built yet"), std::string::npos) << r.err;
+  }
+}
+
+// --- Bad input: one line naming the culprit, nonzero exit, nothing written. ---
+
+struct BadRun {
+  std::string args;      // after "posetalk"
+  std::string culprit;   // what the error line must name
+};
+
+void expectCleanFailure(const ScratchDir& outDir, const std::string& out, const BadRun& bad) {
+  test::CommandResult r = test::posetalk(bad.args);
+  EXPECT_NE(r.exitCode, 0) << bad.args;
+  std::vector<std::string> lines = r.errLines();
+  ASSERT_EQ(lines.size(), 1u) << bad.args << "\nstderr:\n" << r.err;
+  EXPECT_NE(lines[0].find("error"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find(bad.culprit), std::string::npos) << lines[0];
+  EXPECT_FALSE(fs::exists(out)) << out << " was left behind by: " << bad.args;
+  for (const std::string& name : outDir.list()) {
+    EXPECT_EQ(name.find(".tmp"), std::string::npos) << "temporary file left: " << name;
+  }
+}
+
+class BadInput : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    frames = makeFrames(in, 3);
+    audio = makeTone(in, "ok.wav", 0.3);
+    outPath = out / "out.mp4";
+  }
+  // Each bad audio file, given to both mux and synth.
+  void expectBadAudio(const std::string& file, const std::string& culprit) {
+    expectCleanFailure(out, outPath, {"mux --frames " + quote(frames) + " --audio " + quote(file) +
+                                          " -o " + quote(outPath), culprit});
+    expectCleanFailure(out, outPath, {"synth --audio " + quote(file) + " -o " + quote(outPath),
+                                      culprit});
+  }
+  ScratchDir in, out;
+  std::string frames, audio, outPath;
+};
+
+TEST_F(BadInput, MissingAudioFile) { expectBadAudio(in / "nope.wav", "nope.wav: no such file"); }
+
+TEST_F(BadInput, FolderAsAudio) { expectBadAudio(in.path(), "is a folder"); }
+
+TEST_F(BadInput, EmptyFile) {
+  std::ofstream(in / "empty.wav").close();
+  expectBadAudio(in / "empty.wav", "empty.wav: is empty");
+}
+
+TEST_F(BadInput, TextFileRenamedWav) {
+  std::ofstream(in / "notes.wav") << "These are my notes, not a sound.\nSecond line.\n";
+  expectBadAudio(in / "notes.wav", "notes.wav");
+}
+
+TEST_F(BadInput, WavHeaderPromisesMoreThanTheFileHolds) {
+  const std::string full = makeTone(in, "full.wav", 2.0);
+  std::string bytes = test::readFile(full);
+  std::ofstream(in / "cut.wav", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  expectBadAudio(in / "cut.wav", "cut.wav: truncated WAV");
+}
+
+TEST_F(BadInput, VideoWithoutAudio) {
+  const std::string video = in / "silent.mp4";
+  test::ffmpeg("-f lavfi -i testsrc=size=64x48:rate=25:duration=1 -c:v libx264 -preset ultrafast " +
+               quote(video));
+  expectBadAudio(video, "silent.mp4: has a video stream but no audio stream");
+}
+
+TEST_F(BadInput, ZeroLengthAudio) {
+  writeWav16(in / "zero.wav", {}, 16000, 1);
+  expectBadAudio(in / "zero.wav", "zero.wav: contains no audio samples");
+}
+
+TEST_F(BadInput, UnwritableOutputFolder) {
+  // A read-only folder stops everyone but root; root is stopped by sysfs.
+  std::vector<std::string> candidates;
+  const std::string ro = in / "readonly";
+  fs::create_directories(ro);
+  chmod(ro.c_str(), 0555);
+  candidates.push_back(ro);
+  candidates.push_back("/sys");
+  std::string unwritable;
+  for (const std::string& dir : candidates) {
+    const std::string probePath = dir + "/.posetalk-write-probe";
+    int fd = open(probePath.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
+    if (fd < 0) {
+      unwritable = dir;
+      break;
+    }
+    close(fd);
+    unlink(probePath.c_str());
+  }
+  ASSERT_FALSE(unwritable.empty()) << "no unwritable folder found to test with";
+  const std::string target = unwritable + "/out.mp4";
+  for (std::string cmd : {"mux --frames " + quote(frames) + " --audio " + quote(audio),
+                          "synth --audio " + quote(audio)}) {
+    test::CommandResult r = test::posetalk(cmd + " -o " + quote(target));
+    EXPECT_NE(r.exitCode, 0);
+    ASSERT_EQ(r.errLines().size(), 1u) << r.err;
+    EXPECT_NE(r.err.find("cannot write to folder " + unwritable), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(target));
+  }
+}
+
+TEST_F(BadInput, MissingOutputFolder) {
+  const std::string target = out / "no/such/folder/out.mp4";
+  expectCleanFailure(out, target, {"mux --frames " + quote(frames) + " --audio " + quote(audio) +
+                                       " -o " + quote(target), "does not exist"});
+}
+
+TEST_F(BadInput, FramesOfDifferingSizes) {
+  test::writeSolidPng(frames + "/frame.0004.png", 32, 32, 0, 0, 0);
+  expectCleanFailure(out, outPath, {"mux --frames " + quote(frames) + " --audio " + quote(audio) +
+                                        " -o " + quote(outPath),
+                                    "frame.0004.png: is 32x32, but the first frame"});
+}
+
+TEST_F(BadInput, EmptyFrameFolder) {
+  const std::string empty = in / "empty-frames";
+  fs::create_directories(empty);
+  expectCleanFailure(out, outPath, {"mux --frames " + quote(empty) + " --audio " + quote(audio) +
+                                        " -o " + quote(outPath), "holds no frames"});
+}
+
+TEST_F(BadInput, FrameThatIsNotAnImage) {
+  std::ofstream(frames + "/frame.0004.png") << "not a png";
+  expectCleanFailure(out, outPath, {"mux --frames " + quote(frames) + " --audio " + quote(audio) +
+                                        " -o " + quote(outPath), "frame.0004.png"});
+}
+
+TEST_F(BadInput, BadOptionsAreNamed) {
+  const std::string base =
+      "mux --frames " + quote(frames) + " --audio " + quote(audio) + " -o " + quote(outPath);
+  expectCleanFailure(out, outPath, {base + " --fps fast", "--fps fast"});
+  expectCleanFailure(out, outPath, {base + " --crf 99", "--crf 99"});
+  expectCleanFailure(out, outPath, {base + " --preset quick", "--preset quick"});
+  expectCleanFailure(out, outPath, {base + " --bogus", "--bogus"});
+  expectCleanFailure(out, outPath, {"mux --frames " + quote(frames) + " -o " + quote(outPath),
+                                    "--audio"});
+  expectCleanFailure(out, outPath, {"synth --audio " + quote(audio) + " --text hi -o " +
+                                        quote(outPath), "--text"});
+}
+
+TEST_F(BadInput, AnExistingOutputIsKeptOnFailure) {
+  std::ofstream(outPath) << "precious";
+  test::CommandResult r = test::posetalk("mux --frames " + quote(frames) + " --audio " +
+                                         quote(in / "nope.wav") + " -o " + quote(outPath));
+  EXPECT_NE(r.exitCode, 0);
+  EXPECT_EQ(test::readFile(outPath), "precious");
+}
+
+}  // namespace
+}  // namespace posetalk
