@@ -1,1 +1,6 @@
-
+# Benchmarks: programs that print ratios against a reference measured in the
+# same run (these machines are noisy); never run by ctest.
+add_executable(bench_mux bench_mux.cpp)
+target_compile_definitions(bench_mux PRIVATE POSETALK_BIN="$<TARGET_FILE:posetalk>")
+target_link_libraries(bench_mux PRIVATE posetalk_audio OpenImageIO::OpenImageIO posetalk_warnings)
+add_dependencies(bench_mux posetalk)

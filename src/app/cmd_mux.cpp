@@ -30,8 +30,7 @@ void addMuxCommand(CLI::App& app) {
     applyGlobalOptions();
     FrameSequence frames(o->frames);
     frames.checkAll();
-    std::vector<uint8_t> rgb;
-    int64_t loaded = -1;
+    FramePrefetcher prefetch(frames);
     MuxJob job;
     job.audioPath = o->audio;
     job.outputPath = o->output;
@@ -39,14 +38,7 @@ void addMuxCommand(CLI::App& app) {
     job.height = frames.height();
     job.encoding = o->encoding;
     job.progressLabel = "mux";
-    job.frameAt = [&](int64_t i) -> const uint8_t* {
-      const int64_t index = std::min<int64_t>(i, int64_t(frames.size()) - 1);
-      if (index != loaded) {
-        frames.read(size_t(index), rgb);
-        loaded = index;
-      }
-      return rgb.data();
-    };
+    job.frameAt = [&](int64_t i) { return prefetch.get(size_t(i)).data(); };
     MuxResult r = runMux(job);
     if (!ProgressBar::quiet()) {
       if (r.frames > int64_t(frames.size())) {

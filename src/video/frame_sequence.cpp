@@ -5,6 +5,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <filesystem>
 #include <regex>
 
@@ -154,6 +159,12 @@ void FrameSequence::read(size_t i, std::vector<uint8_t>& rgb) const {
 
   const bool linear = spec.format.is_floating_point() &&
                       !OIIO::Strutil::iequals(spec.get_string_attribute("oiio:ColorSpace"), "sRGB");
+  if (!linear && nch == 3) {  // the common case: straight into the frame, no copy
+    if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, rgb.data())) {
+      fail("{}: cannot read its pixels ({})", file, in->geterror());
+    }
+    return;
+  }
   if (linear) {
     std::vector<float> data(pixels * size_t(nch));
     if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, data.data())) {
@@ -174,6 +185,83 @@ void FrameSequence::read(size_t i, std::vector<uint8_t>& rgb) const {
       for (int c = 0; c < 3; ++c) rgb[px * 3 + size_t(c)] = data[channel(px, c)];
     }
   }
+}
+
+struct FramePrefetcher::Impl {
+  const FrameSequence& frames;
+  size_t ahead;
+  std::mutex mutex;
+  std::condition_variable changed;
+  std::deque<std::vector<uint8_t>> ready;  // frames next, next+1, ...
+  size_t next = 0;                         // index of ready.front()
+  std::exception_ptr error;                // for frame next + ready.size()
+  bool stop = false;
+  std::vector<uint8_t> current;
+  size_t currentIndex = size_t(-1);
+  std::thread worker;
+
+  Impl(const FrameSequence& f, size_t a) : frames(f), ahead(std::max<size_t>(a, 1)) {
+    worker = std::thread([this] { run(); });
+  }
+
+  void run() {
+    for (size_t i = 0; i < frames.size(); ++i) {
+      std::vector<uint8_t> rgb;
+      std::exception_ptr failure;
+      try {
+        frames.read(i, rgb);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      std::unique_lock<std::mutex> lock(mutex);
+      if (failure) {
+        error = failure;
+        changed.notify_all();
+        return;
+      }
+      changed.wait(lock, [&] { return stop || ready.size() < ahead; });
+      if (stop) return;
+      ready.push_back(std::move(rgb));
+      changed.notify_all();
+    }
+  }
+
+  ~Impl() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      stop = true;
+    }
+    changed.notify_all();
+    worker.join();
+  }
+};
+
+FramePrefetcher::FramePrefetcher(const FrameSequence& frames, size_t ahead)
+    : impl_(std::make_unique<Impl>(frames, ahead)) {}
+
+FramePrefetcher::~FramePrefetcher() = default;
+
+const std::vector<uint8_t>& FramePrefetcher::get(size_t i) {
+  Impl& d = *impl_;
+  i = std::min(i, d.frames.size() - 1);
+  if (i == d.currentIndex) return d.current;
+  POSETALK_CHECK(d.currentIndex == size_t(-1) || i > d.currentIndex);
+  std::unique_lock<std::mutex> lock(d.mutex);
+  for (;;) {
+    while (!d.ready.empty() && d.next < i) {  // skip frames not asked for
+      d.ready.pop_front();
+      ++d.next;
+      d.changed.notify_all();
+    }
+    if (!d.ready.empty()) break;
+    if (d.error) std::rethrow_exception(d.error);
+    d.changed.wait(lock);
+  }
+  d.current = std::move(d.ready.front());
+  d.ready.pop_front();
+  d.currentIndex = d.next++;
+  d.changed.notify_all();
+  return d.current;
 }
 
 }  // namespace posetalk

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,24 @@ class FrameSequence {
  private:
   std::vector<std::string> paths_;
   int width_ = 0, height_ = 0;
+};
+
+// Reads a FrameSequence in order on a background thread, a few frames ahead
+// of the encoder, so PNG decoding and H.264 encoding overlap. The frames and
+// their order are the same as reading them one by one; an error reading a
+// frame is thrown by the get() that asks for it.
+class FramePrefetcher {
+ public:
+  explicit FramePrefetcher(const FrameSequence& frames, size_t ahead = 4);
+  ~FramePrefetcher();
+  FramePrefetcher(const FramePrefetcher&) = delete;
+  FramePrefetcher& operator=(const FramePrefetcher&) = delete;
+  // Frame i (i never decreasing between calls; past the end, the last frame).
+  const std::vector<uint8_t>& get(size_t i);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 // True for the extensions a frame may have (.png, .jpg, .jpeg, .exr; any case).

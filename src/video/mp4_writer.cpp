@@ -139,7 +139,7 @@ struct Mp4Writer::Impl {
     if (rc < 0) writeFailed("allocating a frame", rc);
     // Full-range sRGB in, limited-range BT.709 out, as players expect of H.264.
     sws = sws_getContext(paddedWidth, paddedHeight, AV_PIX_FMT_RGB24, paddedWidth, paddedHeight,
-                         AV_PIX_FMT_YUV420P, SWS_BICUBIC | SWS_ACCURATE_RND | SWS_BITEXACT,
+                         AV_PIX_FMT_YUV420P, SWS_BICUBIC,
                          nullptr, nullptr, nullptr);
     POSETALK_CHECK(sws != nullptr);
     const int* bt709 = sws_getCoefficients(SWS_CS_ITU709);
