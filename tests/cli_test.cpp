@@ -333,3 +333,34 @@ TEST_F(BadInput, AnExistingOutputIsKeptOnFailure) {
 
 }  // namespace
 }  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+// A run stopped part-way leaves nothing at the output path: SIGTERM (and
+// SIGINT/SIGHUP, when not ignored) remove the temporary file; SIGKILL can leave only the hidden temporary.
+class Interrupted : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(Interrupted, LeavesNothingAtTheOutputPath) {
+  ScratchDir dir;
+  const std::string audio = dir / "long.wav";
+  test::ffmpeg("-f lavfi -i sine=frequency=200:sample_rate=16000:duration=600 -c:a pcm_s16le " +
+               quote(audio));
+  const std::string out = dir / "out.mp4";
+  // 10 minutes at 512x512, preset slow: minutes of work, stopped after 2 s.
+  test::CommandResult r = test::run(
+      quote(POSETALK_BIN) + " -q synth --preset slow --audio " + quote(audio) + " -o " +
+      quote(out) + " & pid=$!; sleep 2; kill -" + GetParam() + " $pid; wait $pid; echo $?");
+  EXPECT_NE(r.out, "0\n") << "the run finished before it was stopped";
+  EXPECT_FALSE(fs::exists(out));
+  if (std::string(GetParam()) != "KILL") {
+    for (const std::string& name : dir.list()) {
+      EXPECT_EQ(name.find(".tmp"), std::string::npos) << "left: " << name;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Signals, Interrupted, ::testing::Values("TERM", "KILL"));
+
+}  // namespace
+}  // namespace posetalk

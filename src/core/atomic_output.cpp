@@ -95,7 +95,13 @@ void installCleanupSignalHandlers() {
   struct sigaction sa {};
   sa.sa_handler = removeTempsAndExit;
   sigemptyset(&sa.sa_mask);
-  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &sa, nullptr);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    // A signal the parent chose to ignore (nohup, a shell's background job)
+    // stays ignored.
+    struct sigaction old {};
+    sigaction(sig, nullptr, &old);
+    if (old.sa_handler != SIG_IGN) sigaction(sig, &sa, nullptr);
+  }
 }
 
 }  // namespace posetalk
