@@ -110,17 +110,24 @@ int main(int argc, char** argv) {
                              "/frame.%04d.png' -i '" + dir + "/audio.wav' -c:v libx264" + settings +
                              " -pix_fmt yuv420p -threads " + std::to_string(threads) +
                              " -c:a aac -b:a 160k -movflags +faststart -shortest '" + dir + "/ffmpeg.mp4'";
-  std::vector<double> tOurs, tTheirs;
+  std::vector<double> tOurs, tTheirs, sOurs, sTheirs;
   for (int r = 0; r < repeats; ++r) {  // alternate, so drift in machine load hits both
     tOurs.push_back(runSeconds(ours));
     tTheirs.push_back(runSeconds(theirs));
+    // Process start-up alone (loading shared libraries), to separate it out.
+    sOurs.push_back(runSeconds(std::string("'") + POSETALK_BIN + "' --version >/dev/null"));
+    sTheirs.push_back(runSeconds("ffmpeg -loglevel error -version >/dev/null"));
   }
   const double fpsOurs = frames / median(tOurs), fpsTheirs = frames / median(tTheirs);
+  const double steadyOurs = frames / (median(tOurs) - median(sOurs));
+  const double steadyTheirs = frames / (median(tTheirs) - median(sTheirs));
   std::printf("mux %dx%d, %d frames, libx264 preset %s crf %d, %d encoder threads, median of %d\n",
               size, size, frames, preset.c_str(), crf, threads, repeats);
   std::printf("  posetalk mux : %7.1f frames/s\n", fpsOurs);
   std::printf("  ffmpeg       : %7.1f frames/s\n", fpsTheirs);
   std::printf("  ratio posetalk/ffmpeg: %.2f\n", fpsOurs / fpsTheirs);
+  std::printf("  start-up: posetalk %.2f s, ffmpeg %.2f s; without it: %.1f vs %.1f frames/s, ratio %.2f\n",
+              median(sOurs), median(sTheirs), steadyOurs, steadyTheirs, steadyOurs / steadyTheirs);
   std::printf("  sizes: posetalk %ju bytes, ffmpeg %ju bytes\n",
               std::uintmax_t(fs::file_size(dir + "/ours.mp4")), std::uintmax_t(fs::file_size(dir + "/ffmpeg.mp4")));
   fs::remove_all(dir);
