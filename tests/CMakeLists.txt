@@ -11,10 +11,12 @@ add_dependencies(posetalk_test_support posetalk)
 function(posetalk_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE posetalk_test_support posetalk_audio posetalk_video
-                        posetalk_data posetalk_core GTest::gtest_main posetalk_warnings)
+                        posetalk_data posetalk_face posetalk_core GTest::gtest_main posetalk_warnings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
 posetalk_test(audio_test audio_decoder_test.cpp)
 posetalk_test(video_test mp4_writer_test.cpp)
 posetalk_test(cli_test cli_test.cpp)
+posetalk_test(face_test face_test.cpp)
+target_compile_definitions(face_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

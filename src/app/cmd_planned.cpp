@@ -34,9 +34,6 @@ constexpr Planned kPlanned[] = {
     {nullptr, "eval", "Print the paper's evaluation tables on a dataset's test split",
      "evaluation, issue 5"},
     {nullptr, "figures", "Make the paper's figures from evaluation results", "evaluation, issue 5"},
-    {"model", "info", "Print a face model's sizes, modes and regions", "face models, issue 3"},
-    {"model", "import", "Convert an ICT-FaceKit folder or BFM .mat into posetalk's model format",
-     "face models, issue 3"},
 };
 
 }  // namespace
@@ -66,11 +63,12 @@ std::string plannedCommandIn(int argc, char** argv) {
 void addPlannedCommands(CLI::App& app) {
   CLI::App* dataset = app.add_subcommand("dataset", "Build or import person-specific datasets");
   CLI::App* model = app.add_subcommand("model", "Inspect and import morphable face models");
+  addModelCommands(*model);
   dataset->require_subcommand(1);
   model->require_subcommand(1);
   for (const Planned& p : kPlanned) {
     CLI::App* parent = &app;
-    if (p.parent) parent = std::string(p.parent) == "dataset" ? dataset : model;
+    if (p.parent) parent = dataset;
     CLI::App* cmd = parent->add_subcommand(p.name, std::string(p.what) + "\nNot built yet (" +
                                                        p.issue + ").");
     const std::string issue = p.issue;

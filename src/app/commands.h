@@ -24,6 +24,8 @@ void addSynthCommand(CLI::App& app);
 // Subcommands of DESIGN.md whose modules are not built yet: they explain what
 // they will do in --help and refuse to run.
 void addPlannedCommands(CLI::App& app);
+// model info, model import (under the "model" command made by addPlannedCommands).
+void addModelCommands(CLI::App& model);
 // If argv runs a planned command (not --help), the one-line error to print;
 // checked before parsing so its arguments, whatever they are, get that answer.
 std::string plannedCommandIn(int argc, char** argv);

@@ -1,3 +1,8 @@
-# face: morphable models, importers and the built-in head -- issue 3. An
-# interface library until then, so the module map is in place.
-add_library(posetalk_face INTERFACE)
+# face: morphable models (Eq. 2), the head pose convention, importers, and
+# posetalk's own model file.
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(nlohmann_json REQUIRED)
+add_library(posetalk_face head_pose.cpp morphable_model.cpp model_file.cpp obj_reader.cpp
+            ict_importer.cpp)
+target_link_libraries(posetalk_face PUBLIC posetalk_core Eigen3::Eigen
+                      PRIVATE nlohmann_json::nlohmann_json posetalk_warnings)

@@ -1,0 +1,194 @@
+#include "src/face/ict_importer.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <unordered_map>
+
+#include "src/core/error.h"
+#include "src/face/obj_reader.h"
+
+namespace posetalk {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr float kCentimetre = 10.0f;  // ICT is in cm, models are in mm
+constexpr int kIctVertices = 26719;
+
+// Vertex ranges of the ICT topology (inclusive), from the kit's documentation.
+struct Range {
+  int first, last;
+  bool contains(int v) const { return v >= first && v <= last; }
+};
+constexpr Range kFace{0, 9408}, kMouthSocket{11248, 13293}, kGumsTongue{14062, 17038},
+    kTeeth{17039, 21450}, kEyeballs{21451, 24590};
+
+// The kit's materials; -1: a transparent overlay, not rendered.
+int materialFor(const std::string& name) {
+  static const std::map<std::string, int> kMap = {
+      {"M_Face", int(FaceMaterial::kSkin)},          {"M_BackHead", int(FaceMaterial::kSkin)},
+      {"M_GumsTongue", int(FaceMaterial::kMouthInterior)}, {"M_Teeth", int(FaceMaterial::kTeeth)},
+      {"M_ScleraLeft", int(FaceMaterial::kSclera)},  {"M_ScleraRight", int(FaceMaterial::kSclera)},
+      {"M_IrisLeft", int(FaceMaterial::kIris)},      {"M_IrisRight", int(FaceMaterial::kIris)},
+      {"M_EyeLashes", int(FaceMaterial::kHair)},     {"M_LacrimalFluid", -1},
+      {"M_EyeBlend", -1},                            {"M_EyeOcclusion", -1}};
+  auto it = kMap.find(name);
+  return it == kMap.end() ? int(FaceMaterial::kSkin) : it->second;
+}
+
+// Linear-RGB albedo per material, for a model without a texture.
+const float kAlbedo[kFaceMaterialCount][3] = {
+    {0.58f, 0.38f, 0.30f},  // skin
+    {0.78f, 0.76f, 0.72f},  // sclera
+    {0.10f, 0.06f, 0.04f},  // iris
+    {0.80f, 0.76f, 0.66f},  // teeth
+    {0.45f, 0.12f, 0.12f},  // mouth interior
+    {0.03f, 0.02f, 0.02f},  // hair
+};
+
+std::vector<std::string> expressionNames(const std::string& folder) {
+  std::vector<std::string> names;
+  const std::string index = folder + "/vertex_indices.json";
+  if (fs::exists(index)) {
+    std::ifstream f(index);
+    try {
+      nlohmann::json j = nlohmann::json::parse(f);
+      names = j.at("expressions").get<std::vector<std::string>>();
+    } catch (const nlohmann::json::exception& e) {
+      fail("{}: cannot read the expression list ({})", index, e.what());
+    }
+  } else {
+    for (const auto& e : fs::directory_iterator(folder)) {
+      std::string stem = e.path().stem().string();
+      if (e.path().extension() == ".obj" && stem != "generic_neutral_mesh" &&
+          stem.rfind("identity", 0) != 0) {
+        names.push_back(stem);
+      }
+    }
+    std::sort(names.begin(), names.end());
+  }
+  return names;
+}
+
+}  // namespace
+
+MorphableModel importIctFaceKit(const std::string& folder) {
+  if (!fs::is_directory(folder)) fail("{}: not a folder (expected an ICT-FaceKit folder of OBJs)", folder);
+  const std::string neutralPath = folder + "/generic_neutral_mesh.obj";
+  if (!fs::exists(neutralPath)) fail("{}: no generic_neutral_mesh.obj (not an ICT-FaceKit folder?)", folder);
+  ObjMesh neutral = readObj(neutralPath);
+  const int v0 = int(neutral.positions.size() / 3);
+  if (v0 != kIctVertices) {
+    fail("{}: has {} vertices, expected the ICT-FaceKit topology's {}", neutralPath, v0, kIctVertices);
+  }
+
+  // Split vertices along UV seams: one model vertex per (position, uv) pair.
+  MorphableModel m;
+  std::vector<int32_t> original;  // model vertex -> ICT vertex
+  std::unordered_map<int64_t, uint32_t> split;
+  std::vector<FaceMaterial> vertexMaterial;
+  auto vertexFor = [&](int32_t v, int32_t t) {
+    const int64_t key = int64_t(v) * (int64_t(1) << 32) + (t + 1);
+    auto [it, inserted] = split.emplace(key, uint32_t(original.size()));
+    if (inserted) {
+      original.push_back(v);
+      m.uvs.push_back(t >= 0 ? neutral.uvs[size_t(t) * 2] : 0.0f);
+      m.uvs.push_back(t >= 0 ? neutral.uvs[size_t(t) * 2 + 1] : 0.0f);
+    }
+    return it->second;
+  };
+  for (size_t f = 0; f < neutral.faceCount(); ++f) {
+    const int material = materialFor(neutral.materials[neutral.faceMaterial[f]]);
+    if (material < 0) continue;
+    const uint32_t a = neutral.faceStart[f], n = neutral.faceStart[f + 1] - a;
+    std::vector<uint32_t> ids;
+    for (uint32_t c = 0; c < n; ++c) ids.push_back(vertexFor(neutral.cornerVertex[a + c], neutral.cornerUv[a + c]));
+    for (uint32_t c = 1; c + 1 < n; ++c) {  // a fan: quads become two triangles
+      m.triangles.insert(m.triangles.end(), {ids[0], ids[c], ids[c + 1]});
+      m.materials.push_back(FaceMaterial(material));
+    }
+    vertexMaterial.resize(original.size(), FaceMaterial::kSkin);
+    for (uint32_t id : ids) vertexMaterial[id] = FaceMaterial(material);
+  }
+  const auto nv = Eigen::Index(original.size());
+
+  auto gather = [&](const std::vector<float>& positions, float* out) {
+    for (Eigen::Index i = 0; i < nv; ++i) {
+      for (int k = 0; k < 3; ++k) out[3 * i + k] = positions[size_t(original[size_t(i)]) * 3 + size_t(k)] * kCentimetre;
+    }
+  };
+  m.mean.resize(3 * nv);
+  gather(neutral.positions, m.mean.data());
+
+  auto loadModes = [&](const std::vector<std::string>& names, Eigen::MatrixXf& basis) {
+    basis.resize(3 * nv, Eigen::Index(names.size()));
+    for (size_t j = 0; j < names.size(); ++j) {
+      const std::string path = folder + "/" + names[j] + ".obj";
+      if (!fs::exists(path)) fail("{}: missing (the kit lists it)", path);
+      ObjMesh shape = readObj(path, true);
+      if (shape.positions.size() != neutral.positions.size()) {
+        fail("{}: has {} vertices, the neutral mesh {}", path, shape.positions.size() / 3, v0);
+      }
+      gather(shape.positions, basis.col(Eigen::Index(j)).data());
+      basis.col(Eigen::Index(j)) -= m.mean;
+    }
+  };
+  std::vector<std::string> identities;
+  for (const auto& e : fs::directory_iterator(folder)) {
+    if (std::regex_match(e.path().filename().string(), std::regex(R"(identity\d+\.obj)"))) {
+      identities.push_back(e.path().stem().string());
+    }
+  }
+  std::sort(identities.begin(), identities.end());
+  m.identityNames = identities;
+  m.expressionNames = expressionNames(folder);
+  loadModes(m.identityNames, m.identityBasis);
+  loadModes(m.expressionNames, m.expressionBasis);
+
+  m.albedo.resize(size_t(nv) * 3);
+  for (Eigen::Index i = 0; i < nv; ++i) {
+    for (int k = 0; k < 3; ++k) m.albedo[size_t(i) * 3 + size_t(k)] = kAlbedo[int(vertexMaterial[size_t(i)])][k];
+  }
+
+  // Regions. The lower face: face vertices below the nose tip, and the mouth.
+  Eigen::Index noseTip = 0;
+  for (Eigen::Index i = 0; i < nv; ++i) {
+    if (kFace.contains(original[size_t(i)]) && m.mean[3 * i + 2] > m.mean[3 * noseTip + 2]) noseTip = i;
+  }
+  const float noseY = m.mean[3 * noseTip + 1];
+  // The lips: face vertices the lip modes move most (data, not a guess of where lips are).
+  Eigen::VectorXf lipMotion = Eigen::VectorXf::Zero(nv);
+  for (size_t j = 0; j < m.expressionNames.size(); ++j) {
+    const std::string& n = m.expressionNames[j];
+    if (n == "mouthPucker" || n == "mouthFunnel" || n == "mouthRollLower" || n == "mouthRollUpper") {
+      for (Eigen::Index i = 0; i < nv; ++i) {
+        lipMotion[i] += m.expressionBasis.col(Eigen::Index(j)).segment<3>(3 * i).norm();
+      }
+    }
+  }
+  const float lipThreshold = 0.35f * lipMotion.maxCoeff();
+  for (Eigen::Index i = 0; i < nv; ++i) {
+    const int o = original[size_t(i)];
+    const auto id = uint32_t(i);
+    const bool mouth = kMouthSocket.contains(o) || kGumsTongue.contains(o) || kTeeth.contains(o);
+    if (mouth) m.regions["mouth_interior"].push_back(id);
+    if (kEyeballs.contains(o)) m.regions["eyes"].push_back(id);
+    if (kFace.contains(o) && lipThreshold > 0 && lipMotion[i] >= lipThreshold) m.regions["lips"].push_back(id);
+    if ((kFace.contains(o) && m.mean[3 * i + 1] < noseY) || mouth) m.regions["lower_face"].push_back(id);
+  }
+
+  m.name = "ict-facekit";
+  m.source = "ICT-FaceKit (ICT Face Model Light, MIT license) imported from " +
+             fs::absolute(folder).lexically_normal().string() + ": " +
+             std::to_string(m.identityCount()) + " identities, " +
+             std::to_string(m.expressionCount()) + " expressions";
+  m.validate(folder);
+  return m;
+}
+
+}  // namespace posetalk

@@ -1,0 +1,66 @@
+#include "src/face/morphable_model.h"
+
+#include "src/core/error.h"
+
+namespace posetalk {
+
+const char* faceMaterialName(FaceMaterial m) {
+  switch (m) {
+    case FaceMaterial::kSkin: return "skin";
+    case FaceMaterial::kSclera: return "sclera";
+    case FaceMaterial::kIris: return "iris";
+    case FaceMaterial::kTeeth: return "teeth";
+    case FaceMaterial::kMouthInterior: return "mouth_interior";
+    case FaceMaterial::kHair: return "hair";
+  }
+  return "unknown";
+}
+
+void MorphableModel::evaluate(const float* identity, const float* expression,
+                              float* vertices) const {
+  Eigen::Map<Eigen::VectorXf> out(vertices, mean.size());
+  out = mean;
+  if (identity && identityCount() > 0) {
+    out.noalias() += identityBasis * Eigen::Map<const Eigen::VectorXf>(identity, identityCount());
+  }
+  if (expression && expressionCount() > 0) {
+    out.noalias() +=
+        expressionBasis * Eigen::Map<const Eigen::VectorXf>(expression, expressionCount());
+  }
+}
+
+Eigen::VectorXf MorphableModel::evaluate(const Eigen::VectorXf& identity,
+                                         const Eigen::VectorXf& expression) const {
+  POSETALK_CHECK(identity.size() == identityCount() && expression.size() == expressionCount());
+  Eigen::VectorXf v(mean.size());
+  evaluate(identity.data(), expression.data(), v.data());
+  return v;
+}
+
+void MorphableModel::validate(const std::string& what) const {
+  const auto n = mean.size();
+  if (n == 0 || n % 3 != 0) fail("{}: the mean shape has {} values, not 3 per vertex", what, n);
+  const auto v = uint32_t(n / 3);
+  if (identityBasis.rows() != n && identityBasis.cols() > 0) fail("{}: identity basis has {} rows, expected {}", what, identityBasis.rows(), n);
+  if (expressionBasis.rows() != n && expressionBasis.cols() > 0) fail("{}: expression basis has {} rows, expected {}", what, expressionBasis.rows(), n);
+  if (identityNames.size() != size_t(identityCount())) fail("{}: {} identity names for {} modes", what, identityNames.size(), identityCount());
+  if (expressionNames.size() != size_t(expressionCount())) fail("{}: {} expression names for {} modes", what, expressionNames.size(), expressionCount());
+  if (triangles.empty() || triangles.size() % 3 != 0) fail("{}: no triangles", what);
+  for (uint32_t i : triangles) {
+    if (i >= v) fail("{}: a triangle uses vertex {} of {}", what, i, v);
+  }
+  if (materials.size() != triangles.size() / 3) fail("{}: {} materials for {} triangles", what, materials.size(), triangles.size() / 3);
+  if (!uvs.empty() && uvs.size() != size_t(v) * 2) fail("{}: {} UVs for {} vertices", what, uvs.size() / 2, v);
+  if (!albedo.empty() && albedo.size() != size_t(v) * 3) fail("{}: {} albedo values for {} vertices", what, albedo.size() / 3, v);
+  if (albedo.empty() && texture.empty()) fail("{}: neither per-vertex albedo nor a texture", what);
+  if (!texture.empty() && (uvs.empty() || texture.size() != size_t(textureWidth) * size_t(textureHeight) * 3)) {
+    fail("{}: a texture needs UVs and {}x{}x3 bytes", what, textureWidth, textureHeight);
+  }
+  for (const auto& [regionName, ids] : regions) {
+    for (uint32_t i : ids) {
+      if (i >= v) fail("{}: region {} uses vertex {} of {}", what, regionName, i, v);
+    }
+  }
+}
+
+}  // namespace posetalk

@@ -1,0 +1,64 @@
+// A morphable face model, the paper's Eq. 2: S = S_mean + B_id a_id + B_exp a_exp.
+//
+// Geometry in millimetres in the head frame (+x the subject's left, +y up,
+// the face looking down +z; see head_pose.h). Sizes come from the model:
+// ICT-FaceKit has 100 identity and 53 expression modes, BFM 80/64, the
+// built-in head its own. Attributes are per vertex (vertices are split along
+// UV seams on import), so a renderer needs nothing but these arrays.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace posetalk {
+
+// What a triangle is made of; the renderer shades each kind as such.
+enum class FaceMaterial : uint8_t {
+  kSkin = 0,
+  kSclera = 1,
+  kIris = 2,
+  kTeeth = 3,
+  kMouthInterior = 4,  // gums, tongue, the mouth's walls
+  kHair = 5,           // eyelashes, brows
+};
+constexpr int kFaceMaterialCount = 6;
+const char* faceMaterialName(FaceMaterial m);
+
+struct MorphableModel {
+  std::string name;    // e.g. "ict-facekit"
+  std::string source;  // where it came from and what made it (provenance)
+
+  Eigen::VectorXf mean;             // 3V: x0 y0 z0 x1 ...
+  Eigen::MatrixXf identityBasis;    // 3V x identity modes
+  Eigen::MatrixXf expressionBasis;  // 3V x expression modes
+  std::vector<std::string> identityNames, expressionNames;
+
+  std::vector<uint32_t> triangles;          // 3F, counter-clockwise seen from outside
+  std::vector<FaceMaterial> materials;      // F
+  std::vector<float> uvs;                   // 2V in [0,1], v up; empty if none
+  std::vector<float> albedo;                // 3V linear RGB; empty if textured
+  int textureWidth = 0, textureHeight = 0;  // optional sRGB texture
+  std::vector<uint8_t> texture;             // RGB8, row 0 at the top (v = 1)
+
+  // Named vertex sets: at least "lower_face" (weighted 10x by PGFace),
+  // "lips", "eyes", "mouth_interior".
+  std::map<std::string, std::vector<uint32_t>> regions;
+
+  int vertexCount() const { return int(mean.size() / 3); }
+  int triangleCount() const { return int(triangles.size() / 3); }
+  int identityCount() const { return int(identityBasis.cols()); }
+  int expressionCount() const { return int(expressionBasis.cols()); }
+
+  // Vertices (3V) for the given coefficients; nullptr means all zero.
+  void evaluate(const float* identity, const float* expression, float* vertices) const;
+  Eigen::VectorXf evaluate(const Eigen::VectorXf& identity, const Eigen::VectorXf& expression) const;
+
+  // Throws Error (naming `what`) if sizes disagree or indices are out of range.
+  void validate(const std::string& what) const;
+};
+
+}  // namespace posetalk

@@ -1,0 +1,192 @@
+// src/face: the pose convention, the morphable model's linearity, the model
+// file, the OBJ reader and the ICT-FaceKit importer.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "src/core/error.h"
+#include "src/face/head_pose.h"
+#include "src/face/ict_importer.h"
+#include "src/face/model_file.h"
+#include "src/face/obj_reader.h"
+#include "tests/test_support.h"
+
+namespace posetalk {
+namespace {
+
+using test::ScratchDir;
+namespace fs = std::filesystem;
+
+Eigen::Vector3f apply(const HeadPose& p, Eigen::Vector3f x) { return poseToTransform(p) * x; }
+
+TEST(HeadPose, ZeroPoseFacesTheCameraUpright) {
+  HeadPose p;
+  p.tz = 600;
+  // The nose (in front of the head, +z in the head frame) is nearer the camera.
+  EXPECT_TRUE(apply(p, {0, 0, 100}).isApprox(Eigen::Vector3f(0, 0, 500)));
+  // Up in the head frame is up in the image (camera -y).
+  EXPECT_TRUE(apply(p, {0, 50, 0}).isApprox(Eigen::Vector3f(0, -50, 600)));
+  // The subject's left is the viewer's right (camera +x).
+  EXPECT_TRUE(apply(p, {30, 0, 0}).isApprox(Eigen::Vector3f(30, 0, 600)));
+}
+
+TEST(HeadPose, EulerOrderIsRxRyRz) {
+  HeadPose p{0.3f, -0.5f, 0.2f, 10, -20, 700};
+  auto rx = [](float a) {
+    Eigen::Matrix3f m;
+    m << 1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a);
+    return m;
+  };
+  auto ry = [](float a) {
+    Eigen::Matrix3f m;
+    m << std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a);
+    return m;
+  };
+  auto rz = [](float a) {
+    Eigen::Matrix3f m;
+    m << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
+    return m;
+  };
+  const Eigen::Matrix3f f = Eigen::Vector3f(1, -1, -1).asDiagonal();
+  const Eigen::Vector3f x(12, -34, 56);
+  const Eigen::Vector3f expected = rx(p.pitch) * ry(p.yaw) * rz(p.roll) * f * x + Eigen::Vector3f(10, -20, 700);
+  EXPECT_TRUE(apply(p, x).isApprox(expected, 1e-5f));
+  // A rigid transform: lengths are kept.
+  EXPECT_NEAR((apply(p, x) - apply(p, {0, 0, 0})).norm(), x.norm(), 1e-3);
+}
+
+MorphableModel tinyModel() {
+  MorphableModel m;
+  m.name = "tiny";
+  m.source = "test";
+  m.mean.resize(9);
+  m.mean << 0, 0, 0, 1, 0, 0, 0, 1, 0;
+  m.identityBasis = Eigen::MatrixXf::Random(9, 2);
+  m.expressionBasis = Eigen::MatrixXf::Random(9, 3);
+  m.identityNames = {"wide", "long"};
+  m.expressionNames = {"jawOpen", "smile", "blink"};
+  m.triangles = {0, 1, 2};
+  m.materials = {FaceMaterial::kSkin};
+  m.uvs = {0, 0, 1, 0, 0, 1};
+  m.albedo = {0.5f, 0.4f, 0.3f, 0.5f, 0.4f, 0.3f, 0.5f, 0.4f, 0.3f};
+  m.regions["lower_face"] = {0, 1};
+  m.regions["lips"] = {1};
+  return m;
+}
+
+TEST(MorphableModel, IsLinearInItsCoefficients) {
+  MorphableModel m = tinyModel();
+  EXPECT_TRUE(m.evaluate(Eigen::VectorXf::Zero(2), Eigen::VectorXf::Zero(3)).isApprox(m.mean));
+  Eigen::VectorXf e = Eigen::VectorXf::Zero(3);
+  e[1] = 1;
+  EXPECT_TRUE(m.evaluate(Eigen::VectorXf::Zero(2), e).isApprox(m.mean + m.expressionBasis.col(1)));
+  Eigen::VectorXf id(2);
+  id << 0.5f, -2.0f;
+  EXPECT_TRUE(m.evaluate(id, e).isApprox(m.mean + m.identityBasis * id + m.expressionBasis.col(1)));
+}
+
+TEST(ModelFile, RoundTripsExactly) {
+  ScratchDir dir;
+  MorphableModel m = tinyModel();
+  saveModel(m, dir / "m.ptm");
+  MorphableModel back = loadModel(dir / "m.ptm");
+  EXPECT_EQ(back.name, "tiny");
+  EXPECT_TRUE(back.mean == m.mean);
+  EXPECT_TRUE(back.identityBasis == m.identityBasis);
+  EXPECT_TRUE(back.expressionBasis == m.expressionBasis);
+  EXPECT_EQ(back.expressionNames, m.expressionNames);
+  EXPECT_EQ(back.triangles, m.triangles);
+  EXPECT_EQ(back.uvs, m.uvs);
+  EXPECT_EQ(back.albedo, m.albedo);
+  EXPECT_EQ(back.regions, m.regions);
+}
+
+TEST(ModelFile, TruncatedDamagedOrForeignFilesAreErrors) {
+  ScratchDir dir;
+  saveModel(tinyModel(), dir / "m.ptm");
+  const std::string bytes = test::readFile(dir / "m.ptm");
+  std::ofstream(dir / "cut.ptm", std::ios::binary) << bytes.substr(0, bytes.size() - 20);
+  std::string flipped = bytes;
+  flipped[bytes.size() / 2] ^= 0x40;
+  std::ofstream(dir / "flipped.ptm", std::ios::binary) << flipped;
+  std::string newer = bytes;
+  newer[8] = 99;  // the version field
+  std::ofstream(dir / "newer.ptm", std::ios::binary) << newer;
+  std::ofstream(dir / "obj.ptm") << "v 0 0 0\n";
+  auto expectError = [](const std::string& path, const std::string& words) {
+    try {
+      loadModel(path);
+      ADD_FAILURE() << path << " loaded";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+  };
+  expectError(dir / "cut.ptm", "truncated or damaged");
+  expectError(dir / "flipped.ptm", "truncated or damaged");
+  expectError(dir / "newer.ptm", "version 99");
+  expectError(dir / "obj.ptm", "not a posetalk model file");
+  expectError(dir / "none.ptm", "no such model file");
+}
+
+TEST(ObjReader, ReadsPolygonsInEveryIndexForm) {
+  ScratchDir dir;
+  std::ofstream(dir / "q.obj") << "# a quad and a triangle\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                                  "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n"
+                                  "usemtl A\nf 1/1/1 2/2/1 3/3/1 4/4/1\nusemtl B\nf -4//1 -3//1 -1//1\n";
+  ObjMesh m = readObj(dir / "q.obj");
+  EXPECT_EQ(m.positions.size(), 12u);
+  EXPECT_EQ(m.uvs.size(), 8u);
+  ASSERT_EQ(m.faceCount(), 2u);
+  EXPECT_EQ(m.faceStart[1] - m.faceStart[0], 4u);
+  EXPECT_EQ(m.cornerVertex[6], 3);  // -1 is the last vertex
+  EXPECT_EQ(m.cornerUv[5], -1);     // v//vn has no uv
+  EXPECT_EQ(m.materials[m.faceMaterial[0]], "A");
+  EXPECT_EQ(m.materials[m.faceMaterial[1]], "B");
+  std::ofstream(dir / "bad.obj") << "v 0 0 0\nf 1 2 3\n";
+  EXPECT_THROW(readObj(dir / "bad.obj"), Error);
+}
+
+std::string ictFolder() {
+  const char* env = std::getenv("POSETALK_SHARED");
+  std::string base = env ? env : POSETALK_SOURCE_DIR "/../shared";
+  return base + "/facemodels/ict-facekit";
+}
+
+TEST(IctImporter, ImportsTheKitInMillimetresWithRegions) {
+  const std::string folder = ictFolder();
+  if (!fs::exists(folder + "/generic_neutral_mesh.obj")) {
+    GTEST_SKIP() << "the ICT-FaceKit subset is not at " << folder << " (set POSETALK_SHARED)";
+  }
+  MorphableModel m = importIctFaceKit(folder);
+  EXPECT_EQ(m.identityCount(), 10);
+  EXPECT_EQ(m.expressionCount(), 53);
+  EXPECT_GT(m.vertexCount(), 26719);  // split along UV seams
+  // A head is about 15-30 cm wide: millimetres, not centimetres.
+  float lo = 1e9f, hi = -1e9f;
+  for (int i = 0; i < m.vertexCount(); ++i) lo = std::min(lo, m.mean[3 * i]), hi = std::max(hi, m.mean[3 * i]);
+  EXPECT_GT(hi - lo, 150.0f);
+  EXPECT_LT(hi - lo, 300.0f);
+  for (const char* r : {"lower_face", "lips", "eyes", "mouth_interior"}) {
+    EXPECT_GT(m.regions[r].size(), 100u) << r;
+  }
+  // jawOpen moves the lower face down (-y), and barely touches the eyes.
+  const auto jaw = std::find(m.expressionNames.begin(), m.expressionNames.end(), "jawOpen") - m.expressionNames.begin();
+  ASSERT_LT(jaw, m.expressionCount());
+  double lowerDy = 0, eyeMove = 0;
+  for (uint32_t v : m.regions["lower_face"]) lowerDy += m.expressionBasis(3 * v + 1, jaw);
+  for (uint32_t v : m.regions["eyes"]) eyeMove += m.expressionBasis.col(jaw).segment<3>(3 * v).norm();
+  EXPECT_LT(lowerDy / double(m.regions["lower_face"].size()), -1.0);  // mm
+  EXPECT_LT(eyeMove / double(m.regions["eyes"].size()), 0.1);
+}
+
+TEST(IctImporter, ForeignFoldersAreErrors) {
+  ScratchDir dir;
+  EXPECT_THROW(importIctFaceKit(dir.path()), Error);
+  EXPECT_THROW(importIctFaceKit(dir / "missing"), Error);
+}
+
+}  // namespace
+}  // namespace posetalk
