@@ -54,6 +54,10 @@ foreach(_t OpenImageIO::OpenImageIO_Util)
   endif()
 endforeach()
 
+# Eigen: geometry and morphable-model algebra; nlohmann-json: metadata, scenes.
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(nlohmann_json REQUIRED)
+
 include_directories(${CMAKE_CURRENT_SOURCE_DIR})
 
 add_subdirectory(src/core)

@@ -1,3 +1,7 @@
-# renderer: scenes, camera, lights, materials, Embree tracing -- issue 3.
-# Never links LibTorch.
-add_library(posetalk_renderer INTERFACE)
+# renderer: camera, lights, materials, Embree ray tracing, image output.
+# Never links LibTorch, and knows nothing of audio or learning.
+find_package(embree 3 REQUIRED)
+find_package(TBB REQUIRED)
+add_library(posetalk_renderer renderer.cpp image_output.cpp)
+target_link_libraries(posetalk_renderer PUBLIC Eigen3::Eigen
+                      PRIVATE embree TBB::tbb OpenImageIO::OpenImageIO posetalk_core posetalk_warnings)

@@ -1,7 +1,5 @@
 # face: morphable models (Eq. 2), the head pose convention, importers, and
 # posetalk's own model file.
-find_package(Eigen3 REQUIRED NO_MODULE)
-find_package(nlohmann_json REQUIRED)
 add_library(posetalk_face head_pose.cpp morphable_model.cpp model_file.cpp obj_reader.cpp
             ict_importer.cpp)
 target_link_libraries(posetalk_face PUBLIC posetalk_core Eigen3::Eigen

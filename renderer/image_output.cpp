@@ -1,0 +1,90 @@
+#include "renderer/image_output.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "src/core/atomic_output.h"
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace {
+
+uint8_t encodeSrgb(float linear) {
+  float v = linear > 0.0f ? linear : 0.0f;  // NaN -> 0
+  v = v >= 1.0f ? 1.0f : (v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f);
+  return uint8_t(std::lround(v * 255.0f));
+}
+
+std::string lowerExtension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return ext;
+}
+
+}  // namespace
+
+void toSrgb8(const Framebuffer& fb, std::vector<uint8_t>& rgb) {
+  rgb.resize(fb.rgb.size());
+  for (size_t i = 0; i < fb.rgb.size(); ++i) rgb[i] = encodeSrgb(fb.rgb[i]);
+}
+
+void writeFrame(const std::string& path, const Framebuffer& fb) {
+  const std::string ext = lowerExtension(path);
+  if (ext != ".png" && ext != ".jpg" && ext != ".jpeg" && ext != ".exr") {
+    fail("{}: unknown image type {}, expected .png, .jpg or .exr", path, ext.empty() ? "(none)" : ext);
+  }
+  const size_t n = size_t(fb.width) * size_t(fb.height);
+  AtomicOutput out(path);
+  auto writer = OIIO::ImageOutput::create(path);  // chosen by the target's extension
+  if (!writer) fail("{}: OpenImageIO cannot write this type ({})", path, OIIO::geterror());
+  OIIO::ImageSpec spec;
+  bool ok = false;
+  if (ext == ".exr") {
+    std::vector<std::string> names = {"R", "G", "B", "A"};
+    if (!fb.depth.empty()) names.push_back("Z");
+    if (!fb.normal.empty()) names.insert(names.end(), {"N.X", "N.Y", "N.Z"});
+    if (!fb.albedo.empty()) names.insert(names.end(), {"albedo.R", "albedo.G", "albedo.B"});
+    if (!fb.uv.empty()) names.insert(names.end(), {"uv.U", "uv.V"});
+    const int nch = int(names.size());
+    spec = OIIO::ImageSpec(fb.width, fb.height, nch, OIIO::TypeDesc::HALF);
+    spec.channelnames = names;
+    spec.alpha_channel = 3;
+    spec.z_channel = fb.depth.empty() ? -1 : 4;
+    spec.attribute("compression", "zip");
+    std::vector<float> px(n * size_t(nch));
+    for (size_t i = 0; i < n; ++i) {
+      float* p = &px[i * size_t(nch)];
+      int c = 0;
+      for (int k = 0; k < 3; ++k) p[c++] = fb.rgb[3 * i + size_t(k)];
+      p[c++] = fb.alpha[i];
+      if (!fb.depth.empty()) p[c++] = fb.depth[i];
+      if (!fb.normal.empty()) for (int k = 0; k < 3; ++k) p[c++] = fb.normal[3 * i + size_t(k)];
+      if (!fb.albedo.empty()) for (int k = 0; k < 3; ++k) p[c++] = fb.albedo[3 * i + size_t(k)];
+      if (!fb.uv.empty()) for (int k = 0; k < 2; ++k) p[c++] = fb.uv[2 * i + size_t(k)];
+    }
+    ok = writer->open(out.temp(), spec) && writer->write_image(OIIO::TypeDesc::FLOAT, px.data());
+  } else {
+    const bool png = ext == ".png" && (fb.aovs & kAovMask);
+    const int nch = png ? 4 : 3;
+    spec = OIIO::ImageSpec(fb.width, fb.height, nch, OIIO::TypeDesc::UINT8);
+    if (png) spec.alpha_channel = 3;
+    if (!png) spec.attribute("CompressionQuality", 95);
+    // With the mask AOV a PNG gets the coverage as alpha (unassociated: the
+    // colour already includes the background); otherwise it is plain RGB.
+    spec.attribute("oiio:UnassociatedAlpha", 1);
+    std::vector<uint8_t> px(n * size_t(nch));
+    for (size_t i = 0; i < n; ++i) {
+      for (int k = 0; k < 3; ++k) px[i * size_t(nch) + size_t(k)] = encodeSrgb(fb.rgb[3 * i + size_t(k)]);
+      if (png) px[i * 4 + 3] = uint8_t(std::lround(std::clamp(fb.alpha[i], 0.0f, 1.0f) * 255.0f));
+    }
+    ok = writer->open(out.temp(), spec) && writer->write_image(OIIO::TypeDesc::UINT8, px.data());
+  }
+  ok = writer->close() && ok;
+  if (!ok) fail("{}: cannot be written ({})", path, writer->geterror());
+  out.commit();
+}
+
+}  // namespace posetalk

@@ -1,0 +1,98 @@
+// The ray tracer: one deforming head mesh (Embree, refitted every frame) and
+// optional static props, lit by a spherical-harmonics environment and
+// directional lights with ray-traced (optionally soft) shadows, with optional
+// ambient occlusion. Knows nothing of audio or learning: it takes a plain
+// mesh, its vertices each frame and a rigid transform.
+//
+// Shading: smooth normals interpolated from per-frame vertex normals;
+// per-vertex albedo or a UV texture; Lambert plus a Blinn-Phong lobe per
+// material (skin, eyes, teeth, mouth interior, hair ...).
+//
+// Deterministic: pixel samples come from a hash (sampling.h); tiles are
+// shaded independently, so the image is the same bytes for any thread count.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "renderer/camera.h"
+#include "renderer/framebuffer.h"
+#include "renderer/sh_lighting.h"
+
+namespace posetalk {
+
+struct SurfaceMaterial {
+  Eigen::Vector3f albedoScale = Eigen::Vector3f::Ones();  // multiplies the mesh's albedo
+  float specular = 0.04f;    // strength of the highlight
+  float shininess = 24.0f;   // Blinn-Phong exponent
+};
+
+struct DirectionalLight {
+  Eigen::Vector3f direction{0, 0, 1};  // camera space, the way the light travels
+  Eigen::Vector3f color{1, 1, 1};      // radiance scale (linear)
+  bool shadows = true;
+  float angularRadiusDegrees = 0;  // > 0: soft shadows (an area light far away)
+};
+
+struct RenderSettings {
+  PinholeCamera camera;
+  int samplesPerPixel = 1;
+  Eigen::Vector3f background{0.0f, 0.0f, 0.0f};  // linear
+  ShCoefficients sh{};                           // all zero: no environment light
+  std::vector<DirectionalLight> lights;
+  int aoSamples = 0;          // ambient-occlusion rays per sample; 0 = off
+  float aoDistance = 60.0f;   // mm
+  uint64_t seed = 0;
+  int threads = 0;            // 0: all cores
+};
+
+// The head's topology and appearance; positions are given per frame.
+struct RenderMesh {
+  std::vector<uint32_t> triangles;         // 3 per triangle
+  std::vector<uint16_t> triangleMaterial;  // index into `materials`, per triangle
+  std::vector<SurfaceMaterial> materials;
+  std::vector<float> albedo;  // 3 per vertex, linear; empty to use the texture
+  std::vector<float> uvs;     // 2 per vertex, v up
+  int textureWidth = 0, textureHeight = 0;
+  std::vector<float> texture;  // linear RGB, row 0 at v = 1
+  int vertexCount = 0;
+};
+
+// A static prop (backdrop, shoulders) in camera space, one material.
+struct StaticMesh {
+  std::vector<float> positions;  // 3 per vertex, camera space mm
+  std::vector<uint32_t> triangles;
+  Eigen::Vector3f albedo{0.5f, 0.5f, 0.5f};
+};
+
+class Renderer {
+ public:
+  Renderer(const RenderSettings& settings, RenderMesh head, std::vector<StaticMesh> props = {});
+  ~Renderer();
+  Renderer(const Renderer&) = delete;
+  Renderer& operator=(const Renderer&) = delete;
+
+  // New head vertices (3 per vertex, model space) placed by `modelToCamera`;
+  // recomputes normals and refits the BVH.
+  void setHead(const float* modelPositions, const Eigen::Affine3f& modelToCamera);
+  // Renders frame `frame` (part of the sample hash) into `out`.
+  void render(uint32_t frame, Framebuffer& out, uint32_t aovs = kAovNone);
+
+  const RenderSettings& settings() const;
+  // Raw Embree throughput reference: primary rays through the same scene
+  // with rtcIntersect1 and no shading (rays per second), for the benchmark.
+  double rawIntersectRaysPerSecond(int repeats);
+  // Rays traced by the last render() (camera, shadow and AO rays).
+  uint64_t lastRayCount() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace posetalk

@@ -1,0 +1,192 @@
+// renderer/: projection, coverage, lighting and shadows behave as they must,
+// and the image is the same bytes for any thread count.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "renderer/image_output.h"
+#include "src/core/error.h"
+#include "renderer/renderer.h"
+#include "src/face/head_pose.h"
+#include "tests/test_support.h"
+
+namespace posetalk {
+namespace {
+
+// A UV sphere of radius r around the origin (model space), as a head stand-in.
+RenderMesh sphereMesh(int rings, int segments, std::vector<float>& positions, float r) {
+  RenderMesh m;
+  positions.clear();
+  for (int i = 0; i <= rings; ++i) {
+    const float th = float(M_PI) * float(i) / float(rings);
+    for (int j = 0; j < segments; ++j) {
+      const float ph = 2 * float(M_PI) * float(j) / float(segments);
+      positions.insert(positions.end(), {r * std::sin(th) * std::cos(ph), r * std::cos(th), r * std::sin(th) * std::sin(ph)});
+    }
+  }
+  for (int i = 0; i < rings; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      const uint32_t a = uint32_t(i * segments + j), b = uint32_t(i * segments + (j + 1) % segments);
+      const uint32_t c = a + uint32_t(segments), d = b + uint32_t(segments);
+      m.triangles.insert(m.triangles.end(), {a, c, b, b, c, d});
+    }
+  }
+  m.vertexCount = int(positions.size() / 3);
+  m.triangleMaterial.assign(m.triangles.size() / 3, 0);
+  m.materials = {SurfaceMaterial{}};
+  m.albedo.assign(positions.size(), 0.5f);
+  return m;
+}
+
+RenderSettings smallSettings(int size) {
+  RenderSettings s;
+  s.camera = PinholeCamera::fromFieldOfView(size, size, 30);
+  s.sh[0] = s.sh[9] = s.sh[18] = 0.8f;  // Deep3DFaceRecon's ambient start
+  return s;
+}
+
+HeadPose at(float z) {
+  HeadPose p;
+  p.tz = z;
+  return p;
+}
+
+TEST(Camera, ProjectsThroughThePrincipalPoint) {
+  PinholeCamera c = PinholeCamera::fromFieldOfView(640, 480, 40);
+  EXPECT_TRUE(c.project({0, 0, 500}).isApprox(Eigen::Vector2f(320, 240)));
+  // Half the field of view up lands on the top edge.
+  const float y = -500 * std::tan(20.0f * float(M_PI) / 180);
+  EXPECT_NEAR(c.project({0, y, 500}).y(), 0.0f, 1e-3);
+  Eigen::Vector3f d = c.direction(100, 50);
+  EXPECT_TRUE(c.project(d * 700).isApprox(Eigen::Vector2f(100, 50)));
+}
+
+TEST(Renderer, CoverageMatchesTheProjectedSphere) {
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(96);
+  s.samplesPerPixel = 4;
+  Renderer r(s, sphereMesh(48, 96, pos, 100), {});
+  r.setHead(pos.data(), poseToTransform(at(800)));
+  Framebuffer fb;
+  r.render(0, fb, kAovDepth);
+  double covered = 0;
+  for (float a : fb.alpha) covered += a;
+  // A sphere of radius R at distance D covers a disc of angular radius asin(R/D).
+  const double radiusPx = s.camera.fy * std::tan(std::asin(100.0 / 800.0));
+  EXPECT_NEAR(covered, M_PI * radiusPx * radiusPx, 0.03 * M_PI * radiusPx * radiusPx);
+  EXPECT_EQ(fb.alpha[0], 0.0f);  // a corner sees the background
+  const size_t centre = size_t(48) * 96 + 48;
+  EXPECT_EQ(fb.alpha[centre], 1.0f);
+  EXPECT_NEAR(fb.depth[centre], 700.0f, 1.0f);  // the front of the sphere
+}
+
+TEST(Renderer, KnownPointsLandWhereTheyProject) {
+  // A small sphere off-centre: its image centroid is its centre's projection.
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(128);
+  Renderer r(s, sphereMesh(24, 48, pos, 20), {});
+  HeadPose p = at(600);
+  p.tx = 80;
+  p.ty = -50;
+  r.setHead(pos.data(), poseToTransform(p));
+  Framebuffer fb;
+  r.render(0, fb);
+  double sx = 0, sy = 0, sum = 0;
+  for (int y = 0; y < 128; ++y) {
+    for (int x = 0; x < 128; ++x) {
+      const float a = fb.alpha[size_t(y) * 128 + size_t(x)];
+      sx += a * (x + 0.5), sy += a * (y + 0.5), sum += a;
+    }
+  }
+  const Eigen::Vector2f expected = s.camera.project({80, -50, 600});
+  EXPECT_NEAR(sx / sum, expected.x(), 0.5);
+  EXPECT_NEAR(sy / sum, expected.y(), 0.5);
+}
+
+TEST(Renderer, ShadowsDarkenWhatTheyShouldOnly) {
+  // A big sphere and a small one in front of it, lit from the camera's side.
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(64);
+  s.sh = {};
+  DirectionalLight key;
+  key.direction = Eigen::Vector3f(0, 0, 1);  // from the camera into the scene
+  s.lights = {key};
+  StaticMesh occluder;
+  std::vector<float> small;
+  RenderMesh sm = sphereMesh(12, 24, small, 15);
+  for (size_t i = 0; i < small.size(); i += 3) occluder.positions.insert(occluder.positions.end(), {small[i], small[i + 1], small[i + 2] + 300});
+  occluder.triangles = sm.triangles;
+  Renderer lit(s, sphereMesh(32, 64, pos, 100), {});
+  Renderer shadowed(s, sphereMesh(32, 64, pos, 100), {occluder});
+  lit.setHead(pos.data(), poseToTransform(at(800)));
+  shadowed.setHead(pos.data(), poseToTransform(at(800)));
+  Framebuffer a, b;
+  lit.render(0, a);
+  shadowed.render(0, b);
+  // A light along the view direction hides the occluder's shadow behind the
+  // occluder itself: a pixel beside it is lit exactly as without the occluder.
+  const size_t edge = size_t(32) * 64 + 44;
+  EXPECT_GT(a.rgb[3 * edge], 0.05f);
+  EXPECT_NEAR(a.rgb[3 * edge], b.rgb[3 * edge], 1e-6f);
+  // Tilt the light: the shadow moves onto the visible sphere.
+  s.lights[0].direction = Eigen::Vector3f(0.5f, 0, 1).normalized();
+  Renderer tilted(s, sphereMesh(32, 64, pos, 100), {occluder});
+  Renderer tiltedLit(s, sphereMesh(32, 64, pos, 100), {});
+  tilted.setHead(pos.data(), poseToTransform(at(800)));
+  tiltedLit.setHead(pos.data(), poseToTransform(at(800)));
+  tilted.render(0, a);
+  tiltedLit.render(0, b);
+  double darker = 0;
+  for (size_t i = 0; i < a.rgb.size(); ++i) darker += std::max(0.0f, b.rgb[i] - a.rgb[i]);
+  EXPECT_GT(darker, 1.0) << "the occluder's shadow should darken the sphere";
+}
+
+TEST(Renderer, SameBytesForAnyThreadCount) {
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(80);
+  s.samplesPerPixel = 4;
+  s.aoSamples = 2;
+  DirectionalLight key;
+  key.direction = Eigen::Vector3f(0.4f, 0.5f, 1).normalized();
+  key.angularRadiusDegrees = 5;
+  s.lights = {key};
+  Framebuffer one, two;
+  s.threads = 1;
+  Renderer r1(s, sphereMesh(24, 48, pos, 100), {});
+  s.threads = 2;
+  Renderer r2(s, sphereMesh(24, 48, pos, 100), {});
+  HeadPose p = at(700);
+  p.yaw = 0.3f;
+  r1.setHead(pos.data(), poseToTransform(p));
+  r2.setHead(pos.data(), poseToTransform(p));
+  r1.render(7, one, kAovDepth | kAovNormal);
+  r2.render(7, two, kAovDepth | kAovNormal);
+  EXPECT_TRUE(one.rgb == two.rgb);
+  EXPECT_TRUE(one.depth == two.depth);
+  EXPECT_TRUE(one.normal == two.normal);
+  // A different frame number or seed changes the noise, not the picture.
+  Framebuffer other;
+  r2.render(8, other);
+  EXPECT_FALSE(other.rgb == two.rgb);
+}
+
+TEST(ImageOutput, WritesPngAndLayeredExr) {
+  test::ScratchDir dir;
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(32);
+  Renderer r(s, sphereMesh(12, 24, pos, 100), {});
+  r.setHead(pos.data(), poseToTransform(at(500)));
+  Framebuffer fb;
+  r.render(0, fb, kAovDepth | kAovNormal | kAovAlbedo | kAovMask | kAovUv);
+  writeFrame(dir / "f.png", fb);
+  writeFrame(dir / "f.exr", fb);
+  test::CommandResult info = test::run("oiiotool --info -v " + test::quote(dir / "f.exr"));
+  EXPECT_NE(info.out.find("N.X"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("albedo.R"), std::string::npos);
+  EXPECT_NE(info.out.find("Z"), std::string::npos);
+  EXPECT_THROW(writeFrame(dir / "f.tga", fb), Error);
+  EXPECT_EQ(dir.list().size(), 2u);
+}
+
+}  // namespace
+}  // namespace posetalk
