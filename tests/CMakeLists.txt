@@ -11,7 +11,7 @@ add_dependencies(posetalk_test_support posetalk)
 function(posetalk_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE posetalk_test_support posetalk_audio posetalk_video
-                        posetalk_data posetalk_face posetalk_renderer posetalk_core GTest::gtest_main posetalk_warnings)
+                        posetalk_data posetalk_face posetalk_renderer posetalk_app_support posetalk_core GTest::gtest_main posetalk_warnings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 

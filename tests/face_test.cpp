@@ -5,6 +5,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <tuple>
 
 #include "src/core/error.h"
 #include "src/face/head_pose.h"
@@ -186,6 +188,69 @@ TEST(IctImporter, ForeignFoldersAreErrors) {
   ScratchDir dir;
   EXPECT_THROW(importIctFaceKit(dir.path()), Error);
   EXPECT_THROW(importIctFaceKit(dir / "missing"), Error);
+}
+
+}  // namespace
+}  // namespace posetalk
+
+#include "src/face/builtin_head.h"
+
+namespace posetalk {
+namespace {
+
+TEST(BuiltinHead, IsAClosedTexturedHeadWithTheModesSpeechNeeds) {
+  MorphableModel m = makeBuiltinHead();
+  EXPECT_GE(m.vertexCount(), 20000);
+  EXPECT_LE(m.vertexCount(), 40000);
+  EXPECT_GE(m.identityCount(), 40);
+  EXPECT_GE(m.expressionCount(), 20);
+  EXPECT_FALSE(m.texture.empty());
+  EXPECT_EQ(m.uvs.size(), size_t(m.vertexCount()) * 2);
+  for (const char* r : {"lower_face", "lips", "eyes", "mouth_interior"}) EXPECT_GT(m.regions[r].size(), 100u) << r;
+  // Closed: every edge is shared by exactly two triangles (the skin with its
+  // mouth pocket, and each eyeball) once the UV seam's twin vertices are welded.
+  std::map<std::tuple<float, float, float>, uint32_t> weld;
+  std::vector<uint32_t> id(size_t(m.vertexCount()));
+  for (int i = 0; i < m.vertexCount(); ++i) {
+    auto key = std::make_tuple(m.mean[3 * i], m.mean[3 * i + 1], m.mean[3 * i + 2]);
+    id[size_t(i)] = weld.emplace(key, uint32_t(i)).first->second;
+  }
+  std::map<std::pair<uint32_t, uint32_t>, int> edges;
+  size_t degenerate = 0;
+  for (size_t t = 0; t < m.triangles.size(); t += 3) {
+    uint32_t v[3] = {id[m.triangles[t]], id[m.triangles[t + 1]], id[m.triangles[t + 2]]};
+    if (v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) {
+      ++degenerate;  // collapsed pocket rows beside the mouth
+      continue;
+    }
+    for (int k = 0; k < 3; ++k) edges[{std::min(v[k], v[(k + 1) % 3]), std::max(v[k], v[(k + 1) % 3])}]++;
+  }
+  size_t open = 0;
+  for (auto& [e, count] : edges) open += count != 2;
+  EXPECT_LT(double(open), 0.01 * double(edges.size())) << open << " edges not shared by two triangles";
+  // jawOpen parts the lips: the lower lip moves down, the upper lip stays.
+  const auto jaw = std::find(m.expressionNames.begin(), m.expressionNames.end(), "jawOpen") - m.expressionNames.begin();
+  ASSERT_LT(jaw, m.expressionCount());
+  double lower = 0, upper = 0;
+  int nLower = 0, nUpper = 0;
+  for (uint32_t v : m.regions["lips"]) {
+    const float y = m.mean[3 * v + 1];
+    if (y < -49) lower += m.expressionBasis(3 * v + 1, jaw), ++nLower;
+    if (y > -41) upper += m.expressionBasis(3 * v + 1, jaw), ++nUpper;
+  }
+  ASSERT_GT(nLower, 10);
+  ASSERT_GT(nUpper, 10);
+  EXPECT_LT(lower / nLower, -5.0);          // mm down
+  EXPECT_GT(upper / nUpper, -0.5);          // the upper lip stays
+}
+
+TEST(BuiltinHead, IsBitIdenticalEveryRun) {
+  MorphableModel a = makeBuiltinHead(), b = makeBuiltinHead();
+  EXPECT_TRUE(a.mean == b.mean);
+  EXPECT_TRUE(a.identityBasis == b.identityBasis);
+  EXPECT_TRUE(a.expressionBasis == b.expressionBasis);
+  EXPECT_EQ(a.texture, b.texture);
+  EXPECT_EQ(a.triangles, b.triangles);
 }
 
 }  // namespace

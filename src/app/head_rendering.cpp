@@ -1,0 +1,37 @@
+#include "src/app/head_rendering.h"
+
+#include <cmath>
+
+namespace posetalk {
+
+RenderMesh renderMeshFor(const MorphableModel& model) {
+  RenderMesh mesh;
+  mesh.vertexCount = model.vertexCount();
+  mesh.triangles = model.triangles;
+  mesh.uvs = model.uvs;
+  mesh.albedo = model.albedo;
+  // One SurfaceMaterial per FaceMaterial, in enum order: skin has a broad,
+  // faint highlight; eyes a tight bright one (the catch light that makes eyes
+  // read as wet); teeth a little; the mouth's inside is darker and matte.
+  mesh.materials.resize(kFaceMaterialCount);
+  mesh.materials[size_t(FaceMaterial::kSkin)] = {Eigen::Vector3f::Ones(), 0.05f, 14.0f};
+  mesh.materials[size_t(FaceMaterial::kSclera)] = {Eigen::Vector3f::Ones(), 0.35f, 300.0f};
+  mesh.materials[size_t(FaceMaterial::kIris)] = {Eigen::Vector3f::Ones(), 0.45f, 400.0f};
+  mesh.materials[size_t(FaceMaterial::kTeeth)] = {Eigen::Vector3f::Ones(), 0.12f, 40.0f};
+  mesh.materials[size_t(FaceMaterial::kMouthInterior)] = {Eigen::Vector3f::Constant(0.7f), 0.02f, 10.0f};
+  mesh.materials[size_t(FaceMaterial::kHair)] = {Eigen::Vector3f::Ones(), 0.02f, 10.0f};
+  mesh.triangleMaterial.reserve(model.materials.size());
+  for (FaceMaterial m : model.materials) mesh.triangleMaterial.push_back(uint16_t(m));
+  if (!model.texture.empty()) {
+    mesh.textureWidth = model.textureWidth;
+    mesh.textureHeight = model.textureHeight;
+    mesh.texture.resize(model.texture.size());
+    for (size_t i = 0; i < model.texture.size(); ++i) {
+      const float c = float(model.texture[i]) / 255.0f;
+      mesh.texture[i] = c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);  // sRGB decode
+    }
+  }
+  return mesh;
+}
+
+}  // namespace posetalk

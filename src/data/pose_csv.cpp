@@ -1,0 +1,87 @@
+#include "src/data/pose_csv.h"
+
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "src/core/atomic_output.h"
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace {
+
+std::string trim(const std::string& s) {
+  const size_t a = s.find_first_not_of(" \t\r"), b = s.find_last_not_of(" \t\r");
+  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  for (std::string cell; std::getline(ss, cell, ',');) out.push_back(trim(cell));
+  return out;
+}
+
+}  // namespace
+
+PoseSequence readPoseCsv(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) fail("{}: no such file", path);
+  std::string line;
+  if (!std::getline(f, line)) fail("{}: is empty, expected a CSV with a header row", path);
+  const std::vector<std::string> header = splitCsv(line);
+  std::map<std::string, size_t> col;
+  for (size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
+  const char* needed[] = {"pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz"};
+  for (const char* n : needed) {
+    if (!col.count(n)) fail("{}: no {} column (expected OpenFace's pose_Tx ... pose_Rz)", path, n);
+  }
+  PoseSequence seq;
+  size_t lineNo = 1;
+  while (std::getline(f, line)) {
+    ++lineNo;
+    if (trim(line).empty()) continue;
+    const std::vector<std::string> cells = splitCsv(line);
+    auto number = [&](const std::string& name) {
+      const size_t i = col.at(name);
+      if (i >= cells.size()) fail("{}:{}: missing the {} value", path, lineNo, name);
+      char* end = nullptr;
+      const double v = std::strtod(cells[i].c_str(), &end);
+      if (cells[i].empty() || *end != '\0') fail("{}:{}: {} is \"{}\", expected a number", path, lineNo, name, cells[i]);
+      return v;
+    };
+    HeadPose p;
+    p.tx = float(number("pose_Tx"));
+    p.ty = float(number("pose_Ty"));
+    p.tz = float(number("pose_Tz"));
+    p.pitch = float(number("pose_Rx"));
+    p.yaw = float(number("pose_Ry"));
+    p.roll = float(number("pose_Rz"));
+    seq.poses.push_back(p);
+    seq.timestamps.push_back(col.count("timestamp") ? number("timestamp") : 0.0);
+    seq.success.push_back(col.count("success") ? number("success") != 0 : true);
+  }
+  if (seq.poses.empty()) fail("{}: has a header but no pose rows", path);
+  return seq;
+}
+
+void writePoseCsv(const std::string& path, const std::vector<HeadPose>& poses, double fps) {
+  std::ostringstream s;
+  s << "frame,timestamp,confidence,success,pose_Tx,pose_Ty,pose_Tz,pose_Rx,pose_Ry,pose_Rz\n";
+  char row[256];
+  for (size_t i = 0; i < poses.size(); ++i) {
+    const HeadPose& p = poses[i];
+    std::snprintf(row, sizeof row, "%zu,%.6f,1,1,%.4f,%.4f,%.4f,%.6f,%.6f,%.6f\n", i + 1, double(i) / fps, p.tx, p.ty,
+                  p.tz, p.pitch, p.yaw, p.roll);
+    s << row;
+  }
+  AtomicOutput out(path);
+  std::ofstream f(out.temp(), std::ios::trunc);
+  f << s.str();
+  f.close();
+  if (!f) fail("{}: write failed", path);
+  out.commit();
+}
+
+}  // namespace posetalk

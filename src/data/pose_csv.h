@@ -1,0 +1,25 @@
+// Head-pose sequences as CSV with OpenFace FeatureExtraction's column names
+// (frame, timestamp, confidence, success, pose_Tx, pose_Ty, pose_Tz, pose_Rx,
+// pose_Ry, pose_Rz), so a pose file from OpenFace can be rendered and a pose
+// file from posetalk can be read by any OpenFace tool.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "src/face/head_pose.h"
+
+namespace posetalk {
+
+struct PoseSequence {
+  std::vector<HeadPose> poses;
+  std::vector<double> timestamps;  // seconds
+  std::vector<bool> success;       // OpenFace's tracking flag (true when absent)
+};
+
+// Columns are found by header name (OpenFace pads names with spaces); other
+// columns are ignored. Throws Error naming the file, line and column.
+PoseSequence readPoseCsv(const std::string& path);
+void writePoseCsv(const std::string& path, const std::vector<HeadPose>& poses, double fps);
+
+}  // namespace posetalk

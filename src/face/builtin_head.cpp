@@ -1,0 +1,627 @@
+#include "src/face/builtin_head.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <functional>
+
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace {
+
+using V3 = Eigen::Vector3f;
+
+// ---- The shape: a signed distance (mm) to the skin, negative inside. ----
+
+float smin(float a, float b, float k) {  // a smooth union of blend width k
+  const float h = std::max(k - std::abs(a - b), 0.0f) / k;
+  return std::min(a, b) - h * h * k * 0.25f;
+}
+float smax(float a, float b, float k) { return -smin(-a, -b, k); }
+
+float ellipsoid(const V3& p, const V3& c, const V3& r) {  // a bound-preserving approximation
+  const V3 q = (p - c).cwiseQuotient(r);
+  const float k0 = q.norm(), k1 = (p - c).cwiseQuotient(r.cwiseProduct(r)).norm();
+  return k1 > 0 ? k0 * (k0 - 1.0f) / k1 : -r.minCoeff();
+}
+
+float capsule(const V3& p, const V3& a, const V3& b, float ra, float rb) {
+  const V3 ab = b - a;
+  const float h = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0f, 1.0f);
+  return (p - a - ab * h).norm() - (ra + (rb - ra) * h);
+}
+
+V3 mirrorX(V3 p) { return {std::abs(p.x()), p.y(), p.z()}; }
+
+constexpr float kEyeRadius = 12.0f;
+// The lips meet along this height at the front; the mouth is this wide.
+constexpr float kMouthY = -45.0f;
+constexpr float kMouthHalfWidth = 25.0f;
+
+float skinWithoutSockets(const V3& p) {
+  const V3 s = mirrorX(p);
+  float d = ellipsoid(p, {0, 22, -8}, {74, 92, 96});                           // cranium
+  d = smin(d, ellipsoid(p, {0, -38, 22}, {66, 68, 68}), 28);                   // face and jaw
+  d = smin(d, ellipsoid(p, {0, -86, 50}, {24, 17, 22}), 14);                   // chin
+  d = smin(d, ellipsoid(s, {46, -6, 46}, {22, 17, 22}), 18);                   // cheekbones
+  d = smin(d, ellipsoid(p, {0, 33, 68}, {56, 12, 20}), 14);                    // brow ridge
+  d = smin(d, capsule(p, {0, 26, 78}, {0, -14, 104}, 7.5f, 10.5f), 7);        // nose bridge to tip
+  d = smin(d, ellipsoid(s, {12, -19, 90}, {9, 7.5f, 9}), 5);                  // nostril wings
+  d = smin(d, ellipsoid(p, {0, -38.5f, 84}, {kMouthHalfWidth + 1, 7, 10}), 6);  // upper lip
+  d = smin(d, ellipsoid(p, {0, -51.5f, 81}, {kMouthHalfWidth - 1, 7.5f, 10}), 6);  // lower lip
+  d = smin(d, ellipsoid(s, {76, 2, -14}, {9, 29, 17}), 7);                    // ears
+  d = smin(d, capsule(p, {0, -60, -16}, {0, -235, -22}, 51, 54), 32);          // neck
+  return d;
+}
+
+// Where the left eyeball sits: its front 1.5 mm behind where the skin would
+// be without the socket, so the lids can close over it.
+V3 eyeCentreAt() {
+  float z = 150;
+  const V3 xy(32.0f, 12.0f, 0);
+  for (int i = 0; i < 2000 && skinWithoutSockets(V3(xy.x(), xy.y(), z)) > 0; ++i) z -= 0.1f;
+  return {xy.x(), xy.y(), z - 1.5f - kEyeRadius};
+}
+const V3 kEyeCentre = eyeCentreAt();
+
+float skin(const V3& p) {
+  // The eye sockets: an almond recess around each eyeball, so the lids wrap it.
+  const V3 s = mirrorX(p);
+  const float socket = ellipsoid(s, kEyeCentre + V3(0, 0.5f, kEyeRadius + 1.0f), {15.5f, 7.0f, 9});
+  return smax(skinWithoutSockets(p), -socket, 3);
+}
+
+// The outermost surface point along a ray from `from` in direction `dir`.
+V3 projectToSurface(const std::function<float(const V3&)>& sdf, const V3& from, const V3& dir) {
+  float t = 360.0f;  // start outside the head and march in
+  for (int i = 0; i < 400 && t > 0; ++i) {
+    const float d = sdf(from + dir * t);
+    if (d < 0.01f) break;
+    t -= std::max(d * 0.6f, 0.05f);
+  }
+  float lo = std::max(t - 0.2f, 0.0f), hi = t + 0.6f;  // refine the crossing by bisection
+  for (int i = 0; i < 30; ++i) {
+    const float mid = 0.5f * (lo + hi);
+    (sdf(from + dir * mid) < 0 ? lo : hi) = mid;
+  }
+  return from + dir * (0.5f * (lo + hi));
+}
+
+// ---- Deterministic noise for the texture. ----
+
+uint32_t hash2(int x, int y, uint32_t seed) {
+  uint32_t h = uint32_t(x) * 0x8da6b343u ^ uint32_t(y) * 0xd8163841u ^ seed * 0xcb1ab31fu;
+  h ^= h >> 15;
+  h *= 0x2c1b3c6du;
+  h ^= h >> 12;
+  h *= 0x297a2d39u;
+  return h ^ (h >> 15);
+}
+float valueNoise(float x, float y, uint32_t seed) {
+  const int xi = int(std::floor(x)), yi = int(std::floor(y));
+  const float fx = x - float(xi), fy = y - float(yi);
+  auto r = [&](int a, int b) { return float(hash2(a, b, seed) >> 8) / 16777216.0f; };
+  const float sx = fx * fx * (3 - 2 * fx), sy = fy * fy * (3 - 2 * fy);
+  return (r(xi, yi) * (1 - sx) + r(xi + 1, yi) * sx) * (1 - sy) + (r(xi, yi + 1) * (1 - sx) + r(xi + 1, yi + 1) * sx) * sy;
+}
+float smoothstep(float a, float b, float x) {
+  const float t = std::clamp((x - a) / (b - a), 0.0f, 1.0f);
+  return t * t * (3 - 2 * t);
+}
+// 1 between the mouth corners, 0 beyond them: where the lips may part.
+float mouthOpening(const V3& p) {
+  return smoothstep(kMouthHalfWidth + 1, kMouthHalfWidth - 4, std::abs(p.x())) * smoothstep(40, 60, p.z());
+}
+float gauss(const V3& p, const V3& c, const V3& sigma) {
+  const V3 q = (p - c).cwiseQuotient(sigma);
+  return std::exp(-0.5f * q.squaredNorm());
+}
+
+// ---- The mesh layout. ----
+
+constexpr int kRows = 150;     // latitude rows of the skin grid
+constexpr int kColumns = 180;  // longitude columns (+1 seam column for UVs)
+constexpr int kPocketRows = 10;
+constexpr int kEyeRings = 18, kEyeSegments = 28;
+const V3 kStarCentre(0, -15, 5);  // every skin point is seen from here along one ray
+
+enum class Part : uint8_t { kSkinUpper, kSkinLower, kPocket, kEyeLeft, kEyeRight };
+
+struct Layout {
+  std::vector<V3> rest;
+  std::vector<float> uv;
+  std::vector<Part> part;
+  std::vector<float> pocketFraction;  // 0 at the upper lip .. 1 at the lower lip
+  std::vector<int> upperOf, lowerOf;  // pocket vertex -> its column's lip vertices
+  std::vector<uint32_t> tris;
+  std::vector<FaceMaterial> materials;
+};
+
+float thetaAt(float t) { return float(M_PI) * (t - 0.5f * std::sin(2 * float(M_PI) * t) / (2 * float(M_PI))); }
+float phiAt(float u) { return 2 * float(M_PI) * (u - 0.5f) - 0.5f * std::sin(2 * float(M_PI) * (u - 0.5f)); }
+V3 direction(float theta, float phi) {
+  return {std::sin(theta) * std::sin(phi), std::cos(theta), std::sin(theta) * std::cos(phi)};
+}
+
+// UV charts: the skin grid takes v in [0.3, 1]; the mouth pocket v in [0.2, 0.3);
+// the eyes a disc in the square [0, 0.2)^2.
+constexpr float kSkinV0 = 0.3f, kPocketV0 = 0.2f;
+
+Layout buildLayout() {
+  Layout L;
+  auto add = [&](const V3& p, float u, float v, Part part) {
+    L.rest.push_back(p);
+    L.uv.insert(L.uv.end(), {u, v});
+    L.part.push_back(part);
+    L.pocketFraction.push_back(0);
+    L.upperOf.push_back(-1);
+    L.lowerOf.push_back(-1);
+    return int(L.rest.size() - 1);
+  };
+  // Rows in theta; the row nearest the lips' meeting line is moved onto it.
+  std::vector<float> theta(kRows + 1);
+  for (int i = 0; i <= kRows; ++i) theta[size_t(i)] = thetaAt(float(i) / kRows);
+  const V3 mouthFront = projectToSurface(skin, kStarCentre, (V3(0, kMouthY, 90) - kStarCentre).normalized());
+  const float thetaMouth = std::acos((mouthFront - kStarCentre).normalized().y());
+  int mouthRow = 1;
+  for (int i = 1; i < kRows; ++i) {
+    if (std::abs(theta[size_t(i)] - thetaMouth) < std::abs(theta[size_t(mouthRow)] - thetaMouth)) mouthRow = i;
+  }
+  theta[size_t(mouthRow)] = thetaMouth;
+
+  auto ringAt = [&](int row, Part part) {
+    std::vector<int> ring;
+    const float v = kSkinV0 + (1 - kSkinV0) * (1 - theta[size_t(row)] / float(M_PI));
+    for (int j = 0; j <= kColumns; ++j) {
+      const float u = float(j) / kColumns;
+      const V3 p = projectToSurface(skin, kStarCentre, direction(theta[size_t(row)], phiAt(u)));
+      ring.push_back(add(p, u, v, part));
+    }
+    return ring;
+  };
+  std::vector<std::vector<int>> rings;
+  for (int i = 1; i <= mouthRow; ++i) rings.push_back(ringAt(i, Part::kSkinUpper));
+  const std::vector<int> upperLip = rings.back();
+  // The pocket: rows that dive behind the lips (teeth, then the mouth) and
+  // come back; at rest they are hidden, when the lips part they show.
+  std::vector<std::vector<int>> pocket;
+  const V3 mouthBack(0, kMouthY, 20);
+  for (int k = 1; k <= kPocketRows; ++k) {
+    const float f = float(k) / (kPocketRows + 1);
+    std::vector<int> ring;
+    for (int j = 0; j <= kColumns; ++j) {
+      const V3 lip = L.rest[size_t(upperLip[size_t(j)])];
+      const float open = mouthOpening(lip);
+      const float depth = 30.0f * std::pow(std::sin(float(M_PI) * f), 0.6f) * open;
+      const V3 p = lip + (mouthBack - lip).normalized() * depth;
+      const int id = add(p, float(j) / kColumns, kPocketV0 + 0.1f * f, Part::kPocket);
+      L.pocketFraction[size_t(id)] = f;
+      L.upperOf[size_t(id)] = upperLip[size_t(j)];
+      ring.push_back(id);
+    }
+    rings.push_back(ring);
+    pocket.push_back(ring);
+  }
+  std::vector<int> lowerLip;
+  for (int j = 0; j <= kColumns; ++j) {
+    const int u = upperLip[size_t(j)];
+    lowerLip.push_back(add(L.rest[size_t(u)], L.uv[2 * size_t(u)], L.uv[2 * size_t(u) + 1], Part::kSkinLower));
+    L.upperOf[size_t(lowerLip.back())] = u;
+  }
+  for (auto& ring : pocket) {
+    for (size_t j = 0; j < ring.size(); ++j) L.lowerOf[size_t(ring[j])] = lowerLip[j];
+  }
+  rings.push_back(lowerLip);
+  for (int i = mouthRow + 1; i < kRows; ++i) rings.push_back(ringAt(i, Part::kSkinLower));
+
+  const int top = add(projectToSurface(skin, kStarCentre, {0, 1, 0}), 0.5f, 1.0f, Part::kSkinUpper);
+  const int bottom = add(projectToSurface(skin, kStarCentre, {0, -1, 0}), 0.5f, kSkinV0, Part::kSkinLower);
+
+  auto material = [&](int a, int b, int c) {
+    const int ids[3] = {a, b, c};
+    float f = 0;
+    bool inPocket = false;
+    for (int id : ids) {
+      if (L.part[size_t(id)] == Part::kPocket) {
+        inPocket = true;
+        f = std::max(f, L.pocketFraction[size_t(id)]);
+      }
+    }
+    if (!inPocket) return FaceMaterial::kSkin;
+    return (f > 0.1f && f < 0.35f) || (f > 0.72f && f < 0.92f) ? FaceMaterial::kTeeth : FaceMaterial::kMouthInterior;
+  };
+  auto tri = [&](int a, int b, int c) {
+    L.tris.insert(L.tris.end(), {uint32_t(a), uint32_t(b), uint32_t(c)});
+    L.materials.push_back(material(a, b, c));
+  };
+  for (int j = 0; j < kColumns; ++j) tri(top, rings[0][size_t(j)], rings[0][size_t(j + 1)]);
+  for (size_t r = 0; r + 1 < rings.size(); ++r) {
+    for (size_t j = 0; j < size_t(kColumns); ++j) {
+      const int a = rings[r][j], b = rings[r][j + 1], c = rings[r + 1][j], d = rings[r + 1][j + 1];
+      tri(a, c, d);
+      tri(a, d, b);
+    }
+  }
+  for (int j = 0; j < kColumns; ++j) tri(bottom, rings.back()[size_t(j + 1)], rings.back()[size_t(j)]);
+
+  // The eyeballs: spheres looking down +z, the iris around the front pole.
+  for (int side = 0; side < 2; ++side) {
+    const V3 c(side == 0 ? kEyeCentre.x() : -kEyeCentre.x(), kEyeCentre.y(), kEyeCentre.z());
+    const Part part = side == 0 ? Part::kEyeLeft : Part::kEyeRight;
+    const int first = int(L.rest.size());
+    for (int i = 0; i <= kEyeRings; ++i) {
+      const float a = float(M_PI) * float(i) / kEyeRings;  // angle from the front pole
+      for (int j = 0; j < kEyeSegments; ++j) {
+        const float az = 2 * float(M_PI) * float(j) / kEyeSegments;
+        const V3 n(std::sin(a) * std::cos(az), std::sin(a) * std::sin(az), std::cos(a));
+        const float r = 0.095f * a / float(M_PI);
+        add(c + n * kEyeRadius, 0.1f + r * std::cos(az), 0.1f + r * std::sin(az), part);
+      }
+    }
+    for (int i = 0; i < kEyeRings; ++i) {
+      for (int j = 0; j < kEyeSegments; ++j) {
+        const int a = first + i * kEyeSegments + j, b = first + i * kEyeSegments + (j + 1) % kEyeSegments;
+        const int cc = a + kEyeSegments, d = b + kEyeSegments;
+        const FaceMaterial m = i < 5 ? FaceMaterial::kIris : FaceMaterial::kSclera;
+        // Seen from outside the sphere, (a, b, d) and (a, d, cc) turn counter-clockwise.
+        L.tris.insert(L.tris.end(), {uint32_t(a), uint32_t(b), uint32_t(d), uint32_t(a), uint32_t(d), uint32_t(cc)});
+        L.materials.insert(L.materials.end(), {m, m});
+      }
+    }
+  }
+  return L;
+}
+
+// ---- Modes: smooth, localized displacement fields on the rest shape. ----
+
+struct FieldContext {
+  const Layout& layout;
+  const std::vector<V3>& normals;
+};
+using Field = std::function<V3(const V3& p, const V3& n, Part part)>;
+
+// Evaluates a field as a mode: pocket vertices blend their lips' displacements
+// (so the pocket opens like a hinge); eyeballs move rigidly with their centre.
+Eigen::VectorXf modeFrom(const FieldContext& ctx, const Field& field, bool eyesFollow) {
+  const Layout& L = ctx.layout;
+  const size_t n = L.rest.size();
+  Eigen::VectorXf mode = Eigen::VectorXf::Zero(Eigen::Index(3 * n));
+  std::vector<V3> disp(n, V3::Zero());
+  for (size_t i = 0; i < n; ++i) {
+    const Part part = L.part[i];
+    if (part == Part::kSkinUpper || part == Part::kSkinLower) disp[i] = field(L.rest[i], ctx.normals[i], part);
+  }
+  const V3 eyeL = kEyeCentre, eyeR(-kEyeCentre.x(), kEyeCentre.y(), kEyeCentre.z());
+  const V3 dEyeL = eyesFollow ? field(eyeL, V3(0, 0, 1), Part::kSkinUpper) : V3::Zero();
+  const V3 dEyeR = eyesFollow ? field(eyeR, V3(0, 0, 1), Part::kSkinUpper) : V3::Zero();
+  for (size_t i = 0; i < n; ++i) {  // the lower lip line, welded to the upper beside the mouth
+    if (L.part[i] == Part::kSkinLower && L.upperOf[i] >= 0) {
+      const float open = mouthOpening(L.rest[i]);
+      disp[i] = disp[i] * open + disp[size_t(L.upperOf[i])] * (1 - open);
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (L.part[i] == Part::kPocket) {
+      const float f = L.pocketFraction[i];
+      disp[i] = disp[size_t(L.upperOf[i])] * (1 - f) + disp[size_t(L.lowerOf[i])] * f;
+    } else if (L.part[i] == Part::kEyeLeft) {
+      disp[i] = dEyeL;
+    } else if (L.part[i] == Part::kEyeRight) {
+      disp[i] = dEyeR;
+    }
+    mode.segment<3>(Eigen::Index(3 * i)) = disp[i];
+  }
+  return mode;
+}
+
+// A field applied at a centre and at its mirror image across x = 0.
+Field symmetric(const V3& centre, const V3& sigma, const std::function<V3(const V3& p, const V3& n, float w, float side)>& f) {
+  return [=](const V3& p, const V3& n, Part) -> V3 {
+    const V3 cm(-centre.x(), centre.y(), centre.z());
+    return f(p, n, gauss(p, centre, sigma), 1.0f) + (centre.x() != 0 ? f(p, n, gauss(p, cm, sigma), -1.0f) : V3::Zero());
+  };
+}
+// One side only (side = +1: the subject's left, +x).
+Field oneSide(const V3& centre, const V3& sigma, float side, const std::function<V3(const V3& p, const V3& n, float w, float side)>& f) {
+  return [=](const V3& p, const V3& n, Part) -> V3 {
+    return f(p, n, gauss(p, V3(side * centre.x(), centre.y(), centre.z()), sigma), side);
+  };
+}
+
+Field translate(const V3& c, const V3& s, const V3& v) {
+  return symmetric(c, s, [v](const V3&, const V3&, float w, float side) -> V3 { return V3(v.x() * side, v.y(), v.z()) * w; });
+}
+Field push(const V3& c, const V3& s, float mm) {
+  return symmetric(c, s, [mm](const V3&, const V3& n, float w, float) -> V3 { return n * (mm * w); });
+}
+Field scale(const V3& c, const V3& s, const V3& k) {
+  return [=](const V3& p, const V3&, Part) -> V3 { return (p - c).cwiseProduct(k) * gauss(p, c, s); };
+}
+
+struct NamedField {
+  const char* name;
+  Field field;
+};
+
+std::vector<NamedField> identityFields() {
+  return {
+      {"jaw_width", scale({0, -70, 20}, {80, 35, 70}, {0.07f, 0, 0})},
+      {"face_length", translate({0, -82, 40}, {70, 38, 80}, {0, -5, 0})},
+      {"nose_length", translate({0, -14, 106}, {12, 12, 15}, {0, 0, 5})},
+      {"nose_width", scale({0, -18, 92}, {18, 10, 14}, {0.25f, 0, 0})},
+      {"nose_bridge_height", push({0, 14, 84}, {8, 18, 10}, 3)},
+      {"nose_tip_lift", translate({0, -17, 104}, {10, 8, 10}, {0, 3, 0})},
+      {"cheek_fullness", push({45, -25, 48}, {20, 20, 20}, 4)},
+      {"brow_ridge", push({0, 32, 72}, {45, 8, 12}, 3)},
+      {"upper_lip_thickness", push({0, -39, 88}, {20, 4, 8}, 2)},
+      {"lower_lip_thickness", push({0, -51, 85}, {20, 5, 8}, 2)},
+      {"chin_protrusion", translate({0, -88, 58}, {25, 18, 20}, {0, 0, 5})},
+      {"chin_width", scale({0, -88, 52}, {30, 20, 25}, {0.15f, 0, 0})},
+      {"forehead_height", translate({0, 70, 48}, {60, 25, 50}, {0, 5, 0})},
+      {"forehead_slope", translate({0, 55, 66}, {50, 20, 25}, {0, 0, -4})},
+      {"head_width", scale({0, 30, -10}, {90, 80, 90}, {0.05f, 0, 0})},
+      {"head_length", scale({0, 30, -10}, {90, 80, 90}, {0, 0, 0.05f})},
+      {"skull_height", translate({0, 100, -10}, {80, 30, 80}, {0, 6, 0})},
+      {"eye_spacing", translate(kEyeCentre, {12, 10, 12}, {3, 0, 0})},
+      {"eye_depth", translate(kEyeCentre, {16, 12, 12}, {0, 0, -3})},
+      {"eye_height", translate(kEyeCentre, {15, 12, 12}, {0, 2.5f, 0})},
+      {"ear_size", symmetric({76, 2, -14}, {12, 30, 20}, [](const V3& p, const V3&, float w, float side) -> V3 {
+         return V3((p.x() - side * 76) * 0.1f, (p.y() - 2) * 0.15f, (p.z() + 14) * 0.1f) * w; })},
+      {"ear_protrusion", translate({80, 0, -15}, {10, 28, 16}, {5, 0, 0})},
+      {"neck_thickness", scale({0, -150, -15}, {70, 60, 70}, {0.08f, 0, 0.08f})},
+      {"jowls", push({48, -70, 30}, {18, 16, 20}, 4)},
+      {"temples", push({62, 35, 30}, {15, 20, 20}, -3)},
+      {"mouth_width", scale({0, kMouthY, 84}, {30, 10, 15}, {0.12f, 0, 0})},
+      {"philtrum_depth", push({0, -30, 93}, {6, 6, 6}, -1.5f)},
+      {"cheekbone_height", translate({41, -6, 50}, {18, 14, 18}, {0, 3, 0})},
+      {"cheekbone_width", translate({41, -6, 50}, {18, 14, 18}, {3, 0, 0})},
+      {"nostril_flare", push({12, -19, 92}, {6, 5, 6}, 2)},
+      {"lip_protrusion", translate({0, kMouthY, 84}, {22, 12, 10}, {0, 0, 3})},
+      {"face_flatness", push({0, -10, 80}, {40, 50, 20}, -4)},
+      {"jaw_angle", translate({55, -75, -5}, {15, 15, 15}, {4, -3, 0})},
+      {"chin_height", translate({0, -95, 48}, {25, 12, 25}, {0, -4, 0})},
+      {"upper_face_width", scale({0, 20, 40}, {70, 25, 50}, {0.05f, 0, 0})},
+      {"nose_hump", push({0, 4, 92}, {6, 8, 6}, 2)},
+      {"eyelid_fullness", push({32, 21, 70}, {12, 5, 8}, 1.5f)},
+      {"cheek_hollow", push({45, -40, 44}, {14, 12, 14}, -3)},
+      {"brow_height", translate({32, 32, 70}, {18, 6, 12}, {0, 3, 0})},
+      {"crown_back", translate({0, 40, -90}, {60, 50, 30}, {0, 0, -6})},
+      {"lip_corner_height", translate({25, kMouthY, 78}, {6, 6, 8}, {0, 2, 0})},
+      {"jaw_asymmetry", [](const V3& p, const V3&, Part) -> V3 { return V3(3, 0, 0) * gauss(p, {0, -70, 40}, {50, 30, 50}); }},
+  };
+}
+
+// The jaw: lower-face skin (and the lower half of the pocket) turns about a
+// hinge axis near the ears; the weight fades towards the neck and the back.
+float jawWeight(const V3& p, Part part) {
+  if (part != Part::kSkinLower) return 0;
+  // Beside the mouth the skin is joined across the lip line, so it follows
+  // the jaw only further down: it stretches there instead of tearing.
+  const float lateral = std::max(mouthOpening(p), smoothstep(0, 28, kMouthY - p.y()));
+  return smoothstep(-30, 15, p.z()) * smoothstep(-135, -100, p.y()) * lateral;
+}
+V3 jawRotation(const V3& p, float angle) {
+  const V3 hinge(0, -8, -22);
+  const Eigen::Matrix3f r = Eigen::AngleAxisf(angle, V3::UnitX()).toRotationMatrix();
+  return r * (p - hinge) + hinge - p;
+}
+
+float lipWeight(const V3& p) {
+  return gauss(p, {0, kMouthY, 86}, {20, 8, 14}) * smoothstep(55, 70, p.z()) *
+         smoothstep(kMouthHalfWidth + 5, kMouthHalfWidth - 1, std::abs(p.x()));
+}
+
+std::vector<NamedField> expressionFields() {
+  auto upper = [](Part part) { return part == Part::kSkinUpper ? 1.0f : 0.0f; };
+  auto lower = [](Part part) { return part == Part::kSkinLower ? 1.0f : 0.0f; };
+  auto corner = [](float side) { return V3(side * kMouthHalfWidth, kMouthY, 78); };
+  auto eyelid = [](float side) {
+    // Blink: the skin across the eye's opening comes forward and down over the eyeball.
+    return [side](const V3& p, const V3&, Part part) -> V3 {
+      const V3 c(side * kEyeCentre.x(), kEyeCentre.y(), kEyeCentre.z());
+      const float ex = (p.x() - c.x()) / 17.0f, ey = (p.y() - c.y() - 1.0f) / 10.0f;
+      const float inside = 1.0f - smoothstep(0.7f, 1.2f, ex * ex + ey * ey);
+      if (inside <= 0 || part != Part::kSkinUpper || p.z() < c.z()) return V3::Zero();
+      const float r2 = std::max(0.0f, kEyeRadius * kEyeRadius - (p.x() - c.x()) * (p.x() - c.x()) - (p.y() - c.y()) * (p.y() - c.y()));
+      const float cover = c.z() + std::sqrt(r2) + 1.2f;  // just in front of the eyeball
+      const float lidDown = p.y() > c.y() ? -3.0f * inside : 0.0f;
+      return V3(0, lidDown, std::max(0.0f, cover - p.z()) * inside);
+    };
+  };
+  auto cheek = [](float side) { return V3(side * 42, -22, 50); };
+  return {
+      {"jawOpen", [](const V3& p, const V3&, Part part) -> V3 { return jawRotation(p, 0.30f) * jawWeight(p, part); }},
+      {"mouthClose", [=](const V3& p, const V3&, Part part) -> V3 {  // lips together while the jaw is open (b, m, p)
+         return V3(0, -7.0f * upper(part) + 7.0f * lower(part), 0) * lipWeight(p); }},
+      {"mouthPress", [=](const V3& p, const V3&, Part part) -> V3 {
+         return V3(0, -1.2f * upper(part) + 1.2f * lower(part), -1.5f) * lipWeight(p); }},
+      {"mouthPucker", [](const V3& p, const V3&, Part) -> V3 { return V3(-0.35f * p.x(), 0, 7) * lipWeight(p); }},
+      {"mouthFunnel", [=](const V3& p, const V3&, Part part) -> V3 {
+         return V3(-0.25f * p.x(), 3.0f * upper(part) - 3.0f * lower(part), 5) * lipWeight(p); }},
+      {"mouthStretch_L", oneSide(corner(1), {9, 9, 10}, 1, [](const V3&, const V3&, float w, float s) -> V3 { return V3(6 * s, 0, -2) * w; })},
+      {"mouthStretch_R", oneSide(corner(1), {9, 9, 10}, -1, [](const V3&, const V3&, float w, float s) -> V3 { return V3(6 * s, 0, -2) * w; })},
+      {"mouthSmile_L", oneSide(corner(1), {13, 11, 14}, 1, [](const V3&, const V3&, float w, float s) -> V3 { return V3(5 * s, 7, -4) * w; })},
+      {"mouthSmile_R", oneSide(corner(1), {13, 11, 14}, -1, [](const V3&, const V3&, float w, float s) -> V3 { return V3(5 * s, 7, -4) * w; })},
+      {"mouthFrown_L", oneSide(corner(1), {9, 9, 10}, 1, [](const V3&, const V3&, float w, float) -> V3 { return V3(0, -4, 0) * w; })},
+      {"mouthFrown_R", oneSide(corner(1), {9, 9, 10}, -1, [](const V3&, const V3&, float w, float) -> V3 { return V3(0, -4, 0) * w; })},
+      {"mouthUpperUp", [=](const V3& p, const V3&, Part part) -> V3 { return V3(0, 3.5f, 0.5f) * (lipWeight(p) * upper(part)); }},
+      {"mouthLowerDown", [=](const V3& p, const V3&, Part part) -> V3 { return V3(0, -4, 1) * (lipWeight(p) * lower(part)); }},
+      {"mouthRollIn", [](const V3& p, const V3&, Part) -> V3 { return V3(0, 0, -3) * lipWeight(p); }},
+      {"mouthLeft", [](const V3& p, const V3&, Part) -> V3 { return V3(5, 0, 0) * gauss(p, {0, kMouthY, 84}, {24, 12, 14}); }},
+      {"mouthRight", [](const V3& p, const V3&, Part) -> V3 { return V3(-5, 0, 0) * gauss(p, {0, kMouthY, 84}, {24, 12, 14}); }},
+      {"jawLeft", [](const V3& p, const V3&, Part part) -> V3 { return V3(6, 0, 0) * jawWeight(p, part); }},
+      {"jawRight", [](const V3& p, const V3&, Part part) -> V3 { return V3(-6, 0, 0) * jawWeight(p, part); }},
+      {"jawForward", [](const V3& p, const V3&, Part part) -> V3 { return V3(0, 0, 5) * jawWeight(p, part); }},
+      {"eyeBlink_L", eyelid(1)},
+      {"eyeBlink_R", eyelid(-1)},
+      {"browInnerUp", translate({14, 31, 74}, {9, 7, 10}, {0, 5, 0})},
+      {"browOuterUp_L", oneSide({38, 31, 66}, {11, 7, 12}, 1, [](const V3&, const V3&, float w, float) -> V3 { return V3(0, 5, 0) * w; })},
+      {"browOuterUp_R", oneSide({38, 31, 66}, {11, 7, 12}, -1, [](const V3&, const V3&, float w, float) -> V3 { return V3(0, 5, 0) * w; })},
+      {"browDown", translate({24, 31, 72}, {14, 7, 12}, {-2, -4, 0})},
+      {"cheekPuff", symmetric(cheek(1), {16, 16, 16}, [](const V3&, const V3& n, float w, float) -> V3 { return n * (7 * w); })},
+      {"cheekSquint", translate({36, 0, 58}, {12, 8, 12}, {0, 2.5f, 0})},
+      {"noseSneer", translate({12, -14, 90}, {7, 8, 8}, {0, 3, 0})},
+  };
+}
+
+// ---- The texture, painted in UV space from the rest shape. ----
+
+struct SkinPainter {
+  // A coarse table of the skin's distance from the star centre, to place a
+  // texel on the head without marching a ray for each of them.
+  static constexpr int kT = 128, kP = 256;
+  std::vector<float> distance;
+  SkinPainter() : distance(size_t(kT + 1) * kP) {
+    for (int i = 0; i <= kT; ++i) {
+      for (int j = 0; j < kP; ++j) {
+        const V3 d = direction(float(M_PI) * float(i) / kT, phiAt(float(j) / kP));
+        distance[size_t(i) * kP + size_t(j)] = (projectToSurface(skinWithoutSockets, kStarCentre, d) - kStarCentre).norm();
+      }
+    }
+  }
+  V3 pointAt(float u, float v) const {
+    const float theta = float(M_PI) * (1 - (v - kSkinV0) / (1 - kSkinV0));
+    const float ti = std::clamp(theta / float(M_PI) * kT, 0.0f, float(kT));
+    // phiAt is monotone: invert it by bisection to find the table column.
+    const float phi = phiAt(u);
+    float lo = 0, hi = 1;
+    for (int k = 0; k < 24; ++k) (phiAt(0.5f * (lo + hi)) < phi ? lo : hi) = 0.5f * (lo + hi);
+    const float pj = 0.5f * (lo + hi) * kP;
+    const int i0 = std::min(int(ti), kT - 1), j0 = int(pj) % kP, j1 = (j0 + 1) % kP;
+    const float fi = ti - float(i0), fj = pj - std::floor(pj);
+    auto at = [&](int i, int j) { return distance[size_t(i) * kP + size_t(j)]; };
+    const float r = (at(i0, j0) * (1 - fj) + at(i0, j1) * fj) * (1 - fi) + (at(i0 + 1, j0) * (1 - fj) + at(i0 + 1, j1) * fj) * fi;
+    return kStarCentre + direction(theta, phi) * r;
+  }
+};
+
+V3 skinColour(const V3& p, float u, float v) {
+  const float n1 = valueNoise(u * 40, v * 40, 1), n2 = valueNoise(u * 160, v * 160, 2), n3 = valueNoise(u * 600, v * 600, 3);
+  V3 c = V3(0.86f, 0.66f, 0.55f) * (0.94f + 0.08f * n1 + 0.04f * n2 + 0.03f * n3);  // sRGB
+  const float ax = std::abs(p.x());
+  // Cheeks a little redder; the nose tip too.
+  c = c.cwiseProduct(V3(1.0f, 0.96f, 0.95f)) * (1 - 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20})) +
+      V3(0.88f, 0.58f, 0.52f) * 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20});
+  // Lips.
+  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 1), 2.0f) + std::pow((p.y() - kMouthY) / 11.5f, 2.0f)) * smoothstep(62, 74, p.z());
+  c = c * (1 - lips) + V3(0.70f, 0.36f, 0.35f) * (0.95f + 0.1f * n2) * lips;
+  // Eyebrows: an arch of short dark strokes.
+  const float browY = 30.5f + 3.5f * std::sin(std::clamp((ax - 12) / 38, 0.0f, 1.0f) * float(M_PI)) - 0.06f * std::max(0.0f, ax - 40);
+  const float brow = smoothstep(2.8f, 1.2f, std::abs(p.y() - browY)) * smoothstep(11, 15, ax) * smoothstep(52, 46, ax) * smoothstep(55, 65, p.z());
+  const float strokes = 0.55f + 0.45f * valueNoise(u * 900, v * 250, 4);
+  c = c * (1 - brow * strokes) + V3(0.23f, 0.16f, 0.12f) * brow * strokes;
+  // Hair on the crown and the back, not on the face or the ears.
+  const float hairline = 58 - 0.22f * std::max(0.0f, p.z() - 20) + 4 * valueNoise(u * 30, v * 30, 5);
+  const float onEar = gauss(V3(ax, p.y(), p.z()), {76, 2, -14}, {12, 32, 20});
+  float hair = smoothstep(hairline - 3, hairline + 3, p.y());
+  hair = std::max(hair, smoothstep(-30, -50, p.z()) * smoothstep(-55, -35, p.y()));  // the back down to the nape
+  hair *= 1 - smoothstep(0.3f, 0.6f, onEar);
+  const float strands = 0.75f + 0.25f * valueNoise(u * 1500, v * 120, 6);
+  c = c * (1 - hair) + V3(0.16f, 0.11f, 0.08f) * strands * hair;
+  return c;
+}
+
+V3 textureColour(const SkinPainter& painter, float u, float v) {
+  if (v >= kSkinV0) return skinColour(painter.pointAt(u, v), u, v);
+  if (v >= kPocketV0) {  // the mouth: teeth rows, then the dark mouth
+    const float f = (v - kPocketV0) / 0.1f;
+    const bool teeth = (f > 0.1f && f < 0.35f) || (f > 0.72f && f < 0.92f);
+    if (teeth) return V3(0.92f, 0.90f, 0.84f) * (0.9f + 0.1f * std::abs(std::sin(u * kColumns * 0.9f)));
+    return V3(0.42f, 0.13f, 0.15f) * (0.6f + 0.4f * std::abs(f - 0.55f) * 2);
+  }
+  const float r = std::hypot(u - 0.1f, v - 0.1f);  // the eye's disc
+  if (u < 0.2f && v < 0.2f) {
+    if (r < 0.012f) return V3(0.03f, 0.03f, 0.03f);
+    if (r < 0.028f) {
+      const float az = std::atan2(v - 0.1f, u - 0.1f);
+      return V3(0.33f, 0.24f, 0.16f) * (0.75f + 0.25f * valueNoise(az * 12, r * 400, 7));
+    }
+    return V3(0.93f, 0.91f, 0.88f) * (1 - 0.25f * smoothstep(0.06f, 0.095f, r));
+  }
+  return V3(0.5f, 0.5f, 0.5f);
+}
+
+}  // namespace
+
+MorphableModel makeBuiltinHead() {
+  Layout layout = buildLayout();
+  const size_t n = layout.rest.size();
+  MorphableModel m;
+  m.name = "posetalk-builtin-head";
+  m.source = "made by posetalk's builtin_head.cpp (signed-distance head, procedural texture), version 1";
+  m.mean.resize(Eigen::Index(3 * n));
+  for (size_t i = 0; i < n; ++i) m.mean.segment<3>(Eigen::Index(3 * i)) = layout.rest[i];
+  m.triangles = layout.tris;
+  m.materials = layout.materials;
+  m.uvs = layout.uv;
+
+  // Rest normals (area-weighted), for the modes that push along the surface.
+  std::vector<V3> normals(n, V3::Zero());
+  for (size_t t = 0; t < layout.tris.size(); t += 3) {
+    const V3& a = layout.rest[layout.tris[t]];
+    const V3 fn = (layout.rest[layout.tris[t + 1]] - a).cross(layout.rest[layout.tris[t + 2]] - a);
+    for (int k = 0; k < 3; ++k) normals[layout.tris[t + size_t(k)]] += fn;
+  }
+  for (V3& v : normals) v = v.norm() > 0 ? v.normalized() : V3(0, 0, 1);
+  FieldContext ctx{layout, normals};
+
+  const std::vector<NamedField> ids = identityFields(), exps = expressionFields();
+  m.identityBasis.resize(Eigen::Index(3 * n), Eigen::Index(ids.size()));
+  for (size_t k = 0; k < ids.size(); ++k) {
+    m.identityBasis.col(Eigen::Index(k)) = modeFrom(ctx, ids[k].field, true);
+    m.identityNames.push_back(ids[k].name);
+  }
+  m.expressionBasis.resize(Eigen::Index(3 * n), Eigen::Index(exps.size()));
+  for (size_t k = 0; k < exps.size(); ++k) {
+    m.expressionBasis.col(Eigen::Index(k)) = modeFrom(ctx, exps[k].field, false);
+    m.expressionNames.push_back(exps[k].name);
+  }
+
+  // The texture.
+  const SkinPainter painter;
+  m.textureWidth = m.textureHeight = 1024;
+  m.texture.resize(size_t(m.textureWidth) * size_t(m.textureHeight) * 3);
+  for (int y = 0; y < m.textureHeight; ++y) {
+    const float v = 1.0f - (float(y) + 0.5f) / float(m.textureHeight);  // row 0 is v = 1
+    for (int x = 0; x < m.textureWidth; ++x) {
+      const float u = (float(x) + 0.5f) / float(m.textureWidth);
+      const V3 c = textureColour(painter, u, v);
+      for (int k = 0; k < 3; ++k) {
+        m.texture[(size_t(y) * size_t(m.textureWidth) + size_t(x)) * 3 + size_t(k)] =
+            uint8_t(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
+      }
+    }
+  }
+
+  // Regions.
+  float noseTipY = 0, noseTipZ = -1e9f;
+  for (size_t i = 0; i < n; ++i) {
+    if (layout.part[i] == Part::kSkinUpper && std::abs(layout.rest[i].x()) < 3 && layout.rest[i].z() > noseTipZ) {
+      noseTipZ = layout.rest[i].z();
+      noseTipY = layout.rest[i].y();
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const V3& p = layout.rest[i];
+    const Part part = layout.part[i];
+    const auto id = uint32_t(i);
+    if (part == Part::kEyeLeft || part == Part::kEyeRight) {
+      m.regions["eyes"].push_back(id);
+      continue;
+    }
+    if (part == Part::kPocket) {
+      m.regions["mouth_interior"].push_back(id);
+      m.regions["lower_face"].push_back(id);
+      continue;
+    }
+    if (p.y() < noseTipY && p.z() > -10 && p.y() > -125) m.regions["lower_face"].push_back(id);
+    if (lipWeight(p) > 0.25f) m.regions["lips"].push_back(id);
+  }
+  m.validate("the built-in head");
+  return m;
+}
+
+}  // namespace posetalk
