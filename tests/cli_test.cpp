@@ -174,7 +174,7 @@ TEST(Cli, EverySubcommandHasHelp) {
 }
 
 TEST(Cli, UnbuiltCommandsSaySoAndFail) {
-  for (std::string cmd : {"render", "features", "dataset synth", "dataset import", "train", "eval"}) {
+  for (std::string cmd : {"features", "dataset synth", "dataset import", "train", "predict", "eval"}) {
     test::CommandResult r = test::posetalk(cmd + " --anything");
     EXPECT_NE(r.exitCode, 0) << cmd;
     ASSERT_EQ(r.errLines().size(), 1u) << r.err;

@@ -18,8 +18,6 @@ struct Planned {
 };
 
 constexpr Planned kPlanned[] = {
-    {nullptr, "render", "Ray-trace a pose + coefficient sequence into frames (PNG/JPEG/EXR, AOVs)",
-     "the renderer, issue 3"},
     {nullptr, "features", "Compute the 29-D per-frame audio features of a speech file as NPY",
      "audio features, issue 4"},
     {"dataset", "synth", "Build a dataset of synthetic speakers with espeak-ng speech",

@@ -1,8 +1,8 @@
 // posetalk synth: speech -> motion -> frames -> MP4, streaming.
 //
-// The renderer (issue 3) and the learned motion (issue 5) are not built yet.
-// Until they are, synth writes the MP4 of the speech with frames that show
-// what the pipeline hears: the 16 kHz analysis signal's waveform and loudness.
+// The learned motion (PoseGAN, PGFace: issue 5) is not built yet. Until it
+// is, the head keeps the paper's "mean pose" baseline with its jaw following
+// the speech's loudness (src/motion/loudness_motion.h); synth says so.
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -19,7 +19,9 @@
 #include "src/audio/wav_writer.h"
 #include "src/core/error.h"
 #include "src/core/progress.h"
+#include "src/app/head_video.h"
 #include "src/data/speech_synthesizer.h"
+#include "src/motion/loudness_motion.h"
 
 namespace posetalk {
 namespace {
@@ -46,115 +48,68 @@ class TemporarySpeechFile {
   std::string path_;
 };
 
-// Draws the last 0.25 s of the analysis signal as a waveform, and the
-// loudness of the frame's own 1/fps seconds as a bar.
-class WaveformFrames {
- public:
-  WaveformFrames(const std::string& audioPath, int width, int height, FrameRate fps)
-      : audio_(audioPath), width_(width), height_(height), fps_(fps),
-        rgb_(size_t(width) * size_t(height) * 3) {}
-
-  const uint8_t* frame(int64_t i) {
-    const int64_t end = ((i + 1) * kAnalysisSampleRate * fps_.den + fps_.num - 1) / fps_.num;
-    float buf[1024];
-    while (consumed_ < end) {
-      size_t n = audio_.read(buf, size_t(std::min<int64_t>(1024, end - consumed_)));
-      if (n == 0) break;
-      window_.insert(window_.end(), buf, buf + n);
-      consumed_ += int64_t(n);
-    }
-    const size_t keep = kAnalysisSampleRate / 4;
-    while (window_.size() > keep) window_.pop_front();
-    draw(size_t(std::ceil(kAnalysisSampleRate / fps_.value())));
-    return rgb_.data();
-  }
-
- private:
-  void fill(int x0, int y0, int x1, int y1, uint8_t r, uint8_t g, uint8_t b) {
-    x0 = std::max(x0, 0), y0 = std::max(y0, 0);
-    x1 = std::min(x1, width_), y1 = std::min(y1, height_);
-    for (int y = y0; y < y1; ++y) {
-      for (int x = x0; x < x1; ++x) {
-        uint8_t* p = &rgb_[(size_t(y) * size_t(width_) + size_t(x)) * 3];
-        p[0] = r, p[1] = g, p[2] = b;
-      }
-    }
-  }
-
-  void draw(size_t frameSamples) {
-    fill(0, 0, width_, height_, 28, 32, 38);
-    const int mid = height_ / 2;
-    const size_t n = window_.size();
-    for (int x = 0; x < width_ && n > 0; ++x) {
-      size_t a = n * size_t(x) / size_t(width_), b = std::max(a + 1, n * size_t(x + 1) / size_t(width_));
-      float lo = 0, hi = 0;
-      for (size_t k = a; k < std::min(b, n); ++k) lo = std::min(lo, window_[k]), hi = std::max(hi, window_[k]);
-      int y0 = mid - int(hi * float(height_) * 0.4f), y1 = mid - int(lo * float(height_) * 0.4f) + 1;
-      fill(x, y0, x + 1, y1, 200, 210, 225);
-    }
-    double energy = 0;
-    const size_t m = std::min(frameSamples, n);
-    for (size_t k = n - m; k < n; ++k) energy += double(window_[k]) * window_[k];
-    const double db = 10.0 * std::log10(energy / double(std::max<size_t>(m, 1)) + 1e-10);
-    const double level = std::clamp((db + 60.0) / 60.0, 0.0, 1.0);  // -60 dBFS .. 0 dBFS
-    const int barHeight = std::max(4, height_ / 24);
-    fill(0, height_ - barHeight, int(level * width_), height_, 235, 150, 60);
-  }
-
-  AudioDecoder audio_;
-  int width_, height_;
-  FrameRate fps_;
-  std::vector<uint8_t> rgb_;
-  std::deque<float> window_;
-  int64_t consumed_ = 0;
-};
-
 }  // namespace
 
 void addSynthCommand(CLI::App& app) {
   struct Options {
-    std::string audio, text, output;
-    int width = 512, height = 512;
+    std::string audio, text, output, scene, model;
+    std::vector<std::string> overrides;
+    int width = 0, height = 0;
     EncodingOptions encoding;
   };
   auto o = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
       "synth",
-      "Speech in, talking-head MP4 out: audio -> head motion -> frames -> MP4, streamed.\n"
+      "Speech in, talking-head MP4 out: audio -> head motion -> ray-traced frames -> MP4,\n"
+      "streamed frame by frame (memory does not grow with the audio's length).\n"
       "Without --audio it speaks the bundled sample speech (made with espeak-ng).\n"
-      "Not built yet: the renderer (issue 3) and the learned motion (issue 5). Until then\n"
-      "the frames show the waveform and loudness of the 16 kHz signal the models will hear.");
+      "Motion: the learned PoseGAN/PGFace models are not built yet (issue 5); until then\n"
+      "the head keeps its rest pose (the paper's mean-pose baseline) with the jaw\n"
+      "following the speech's loudness, and blinks.");
   auto* audio = cmd->add_option("--audio", o->audio, "Any audio or video file FFmpeg reads");
   cmd->add_option("--text", o->text, "Speak this text with espeak-ng instead of an audio file")
       ->excludes(audio);
   cmd->add_option("-o,--output", o->output, "The MP4 to write")->required();
-  cmd->add_option("--width", o->width, "Frame width in pixels")->check(CLI::Range(16, 8192))->capture_default_str();
-  cmd->add_option("--height", o->height, "Frame height in pixels")->check(CLI::Range(16, 8192))->capture_default_str();
+  cmd->add_option("--scene", o->scene, "A scene file (scenes/*.json); default: the built-in scene");
+  cmd->add_option("-D", o->overrides, "Override a scene key: -D camera.width=256 -D samples=8");
+  cmd->add_option("--model", o->model, "A face model (.ptm) instead of the scene's; 'builtin' for the built-in head");
+  cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
+  cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
   addEncodingOptions(*cmd, o->encoding);
 
   cmd->callback([o] {
     applyGlobalOptions();
+    HeadVideoOptions video;
+    video.scene = o->scene;
+    video.overrides = o->overrides;
+    if (o->width) video.overrides.push_back("camera.width=" + std::to_string(o->width));
+    if (o->height) video.overrides.push_back("camera.height=" + std::to_string(o->height));
+    video.model = o->model;
+    HeadVideo head(video);  // a bad scene or model fails here, before any work
     std::unique_ptr<TemporarySpeechFile> speech;
     std::string audioPath = o->audio;
     if (audioPath.empty()) {
       speech = std::make_unique<TemporarySpeechFile>(o->text.empty() ? sampleSpeechText() : o->text);
       audioPath = speech->path();
     }
-    FrameRate fps = parseFrameRate(o->encoding.fps);
-    WaveformFrames frames(audioPath, o->width, o->height, fps);
+    const FrameRate fps = parseFrameRate(o->encoding.fps);
+    LoudnessMotion motion(audioPath, head.model(), head.restPose(), fps.value(), head.scene().render.seed);
     MuxJob job;
     job.audioPath = audioPath;
     job.outputPath = o->output;
-    job.width = o->width;
-    job.height = o->height;
+    job.width = head.scene().render.camera.width;
+    job.height = head.scene().render.camera.height;
     job.encoding = o->encoding;
     job.progressLabel = "synth";
-    job.frameAt = [&](int64_t i) { return frames.frame(i); };
+    job.frameAt = [&](int64_t i) {
+      const FrameMotion m = motion.frame(i);
+      return head.renderRgb8(i, m.pose, m.identity, m.expression);
+    };
     MuxResult r = runMux(job);
     if (!ProgressBar::quiet()) {
       std::fprintf(stderr,
-                   "wrote %s: %lld frames, %.3f s (renderer not built yet: frames show the "
-                   "speech's waveform)\n",
+                   "wrote %s: %lld frames, %.3f s (motion: mean pose + loudness-driven jaw; the "
+                   "learned models are not built yet)\n",
                    o->output.c_str(), static_cast<long long>(r.frames), r.videoSeconds);
     }
   });

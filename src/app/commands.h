@@ -16,11 +16,13 @@ struct GlobalOptions {
   bool verbose = false;
   int threads = 0;      // 0: all cores
   uint64_t seed = 0;
+  bool seedGiven = false;  // --seed on the command line overrides a scene's seed
 };
 GlobalOptions& globalOptions();
 
 void addMuxCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);
+void addRenderCommand(CLI::App& app);
 // Subcommands of DESIGN.md whose modules are not built yet: they explain what
 // they will do in --help and refuse to run.
 void addPlannedCommands(CLI::App& app);

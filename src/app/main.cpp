@@ -19,15 +19,6 @@
 #define POSETALK_VERSION "unknown"
 #endif
 
-namespace posetalk {
-
-GlobalOptions& globalOptions() {
-  static GlobalOptions options;
-  return options;
-}
-
-}  // namespace posetalk
-
 namespace {
 
 std::string commandName(const CLI::App& app) {
@@ -70,9 +61,11 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", g.verbose, "Also print FFmpeg's own warnings");
   app.add_option("--threads", g.threads, "Worker threads; 0 = all cores. Output bytes never depend on it")
       ->check(CLI::Range(0, 1024));
-  app.add_option("--seed", g.seed, "Seed of every random choice; same seed, same output");
+  app.add_option("--seed", g.seed, "Seed of every random choice; same seed, same output")
+      ->each([&g](const std::string&) { g.seedGiven = true; });
 
   addSynthCommand(app);
+  addRenderCommand(app);
   addMuxCommand(app);
   addPlannedCommands(app);
 

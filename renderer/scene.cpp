@@ -1,0 +1,250 @@
+#include "renderer/scene.h"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace {
+
+using nlohmann::json;
+
+// The default scene, documented key by key. Units: millimetres, degrees,
+// linear RGB in [0, 1] (not sRGB).
+const char* kDefaultScene = R"json({
+  "camera": {
+    "width": 512,              "//": "image size in pixels",
+    "height": 512,
+    "frame_height_mm": 330     , "//2": "height of the view at the head; or give fov_deg"
+  },
+  "samples": 4,                "//3": "samples per pixel (stratified)",
+  "seed": 0,
+  "background": [0.06, 0.07, 0.09],
+  "head": { "distance_mm": 650, "model": "builtin" },
+  "lights": {
+    "sh": [0.55, 0.05, 0.12, 0.0, 0.0, 0.0, -0.02, 0.0, 0.0,
+           0.52, 0.05, 0.12, 0.0, 0.0, 0.0, -0.02, 0.0, 0.0,
+           0.50, 0.05, 0.12, 0.0, 0.0, 0.0, -0.02, 0.0, 0.0],
+    "directional": [
+      { "direction": [0.45, 0.5, 1.0], "color": [1.25, 1.18, 1.08], "shadows": true, "angle_deg": 3 },
+      { "direction": [-0.8, 0.1, 0.5], "color": [0.18, 0.2, 0.25], "shadows": false }
+    ],
+    "ambient_occlusion": { "samples": 0, "distance_mm": 60 }
+  },
+  "backdrop": { "enabled": false, "distance_mm": 1100, "color": [0.3, 0.32, 0.35] }
+})json";
+
+// Walks a JSON object recording the dotted path, so errors say which key.
+class Reader {
+ public:
+  Reader(const std::string& file, const json& j, std::string prefix = "")
+      : file_(file), j_(j), prefix_(std::move(prefix)) {
+    if (!j_.is_object()) fail("{}: {}: expected an object", file_, prefix_.empty() ? "(top level)" : prefix_);
+  }
+  ~Reader() noexcept(false) {
+    if (std::uncaught_exceptions() > 0) return;
+    for (auto it = j_.begin(); it != j_.end(); ++it) {
+      if (it.key().rfind("//", 0) == 0) continue;  // comments
+      if (!used_.count(it.key())) fail("{}: unknown key {} (a typo?)", file_, key(it.key()));
+    }
+  }
+  bool has(const std::string& k) const { return j_.contains(k); }
+  Reader object(const std::string& k) {
+    used_.insert(k);
+    return Reader(file_, j_.at(k), key(k));
+  }
+  const json& raw(const std::string& k) {
+    used_.insert(k);
+    return j_.at(k);
+  }
+  double number(const std::string& k, double lo, double hi) {
+    used_.insert(k);
+    const json& v = j_.at(k);
+    if (!v.is_number() || v.get<double>() < lo || v.get<double>() > hi) {
+      fail("{}: {}: expected a number from {} to {}, got {}", file_, key(k), lo, hi, v.dump());
+    }
+    return v.get<double>();
+  }
+  int integer(const std::string& k, int lo, int hi) {
+    used_.insert(k);
+    const json& v = j_.at(k);
+    if (!v.is_number_integer() || v.get<long long>() < lo || v.get<long long>() > hi) {
+      fail("{}: {}: expected an integer from {} to {}, got {}", file_, key(k), lo, hi, v.dump());
+    }
+    return v.get<int>();
+  }
+  bool boolean(const std::string& k) {
+    used_.insert(k);
+    const json& v = j_.at(k);
+    if (!v.is_boolean()) fail("{}: {}: expected true or false, got {}", file_, key(k), v.dump());
+    return v.get<bool>();
+  }
+  std::string string(const std::string& k) {
+    used_.insert(k);
+    const json& v = j_.at(k);
+    if (!v.is_string()) fail("{}: {}: expected a string, got {}", file_, key(k), v.dump());
+    return v.get<std::string>();
+  }
+  std::vector<float> numbers(const std::string& k, size_t count) {
+    used_.insert(k);
+    const json& v = j_.at(k);
+    bool ok = v.is_array() && v.size() == count;
+    for (size_t i = 0; ok && i < count; ++i) ok = v[i].is_number();
+    if (!ok) fail("{}: {}: expected an array of {} numbers, got {}", file_, key(k), count, v.dump());
+    std::vector<float> out;
+    for (const auto& x : v) out.push_back(x.get<float>());
+    return out;
+  }
+  Eigen::Vector3f vec3(const std::string& k) {
+    auto v = numbers(k, 3);
+    return {v[0], v[1], v[2]};
+  }
+  std::string key(const std::string& k) const { return prefix_.empty() ? k : prefix_ + "." + k; }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+  const json& j_;
+  std::string prefix_;
+  std::set<std::string> used_;
+};
+
+void applyOverride(json& root, const std::string& file, const std::string& assignment) {
+  const size_t eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0) fail("-D {}: expected key=value, e.g. -D camera.width=256", assignment);
+  const std::string path = assignment.substr(0, eq), text = assignment.substr(eq + 1);
+  json value;
+  try {
+    value = json::parse(text);
+  } catch (const json::exception&) {
+    value = text;  // a bare word is a string
+  }
+  json* at = &root;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = path.find('.', start);
+    const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (part.empty()) fail("-D {}: empty key", assignment);
+    if (dot == std::string::npos) {
+      (*at)[part] = value;
+      return;
+    }
+    if (!at->contains(part) || !(*at)[part].is_object()) {
+      fail("-D {}: {} has no {} (see the keys of {})", assignment, file, path.substr(0, dot), file);
+    }
+    at = &(*at)[part];
+    start = dot + 1;
+  }
+}
+
+}  // namespace
+
+const char* defaultSceneJson() { return kDefaultScene; }
+
+Scene loadScene(const std::string& path, const std::vector<std::string>& overrides) {
+  Scene scene;
+  const std::string file = path.empty() ? "(default scene)" : path;
+  scene.path = path;
+  json root;
+  try {
+    if (path.empty()) {
+      root = json::parse(kDefaultScene);
+    } else {
+      if (!std::filesystem::is_regular_file(path)) fail("{}: no such scene file", path);
+      std::ifstream f(path);
+      root = json::parse(f);
+    }
+  } catch (const json::parse_error& e) {
+    fail("{}: not valid JSON ({})", file, e.what());
+  }
+  for (const std::string& o : overrides) applyOverride(root, file, o);
+
+  Reader top(file, root);
+  RenderSettings& r = scene.render;
+  if (top.has("head")) {
+    Reader head = top.object("head");
+    if (head.has("distance_mm")) scene.headDistance = float(head.number("distance_mm", 100, 10000));
+    if (head.has("model")) {
+      scene.model = head.string("model");
+      if (scene.model != "builtin" && !path.empty() && std::filesystem::path(scene.model).is_relative()) {
+        scene.model = (std::filesystem::path(path).parent_path() / scene.model).string();
+      }
+    }
+  }
+  {
+    // camera.width, camera.height: pixels. camera.fov_deg: vertical field of
+    // view; or camera.frame_height_mm: the height the view spans at the
+    // head's distance (the "framing"); one of the two, default 330 mm.
+    Reader cam = top.object("camera");
+    const int w = cam.integer("width", 16, 8192), h = cam.integer("height", 16, 8192);
+    float fov = 0;
+    if (cam.has("fov_deg")) {
+      fov = float(cam.number("fov_deg", 1, 150));
+      if (cam.has("frame_height_mm")) fail("{}: camera: give fov_deg or frame_height_mm, not both", file);
+    } else {
+      const double frame = cam.has("frame_height_mm") ? cam.number("frame_height_mm", 10, 100000) : 330.0;
+      fov = float(2.0 * std::atan(0.5 * frame / scene.headDistance) * 180.0 / M_PI);
+    }
+    r.camera = PinholeCamera::fromFieldOfView(w, h, fov);
+  }
+  if (top.has("samples")) r.samplesPerPixel = top.integer("samples", 1, 4096);  // per pixel
+  if (top.has("seed")) r.seed = uint64_t(top.integer("seed", 0, 2147483647));
+  if (top.has("background")) r.background = top.vec3("background");  // linear RGB
+  if (top.has("lights")) {
+    Reader lights = top.object("lights");
+    // lights.sh: 27 spherical-harmonics coefficients (r0..r8, g0..g8, b0..b8),
+    // Deep3DFaceRecon's convention after its +0.8 on each channel's first.
+    if (lights.has("sh")) {
+      auto sh = lights.numbers("sh", 27);
+      std::copy(sh.begin(), sh.end(), r.sh.begin());
+    }
+    // lights.directional: [{direction: [x,y,z] camera space, the way light
+    // travels; color: [r,g,b]; shadows: bool; angle_deg: soft-shadow radius}]
+    if (lights.has("directional")) {
+      const json& list = lights.raw("directional");
+      if (!list.is_array()) fail("{}: lights.directional: expected an array of lights", file);
+      for (size_t i = 0; i < list.size(); ++i) {
+        Reader l(file, list[i], "lights.directional[" + std::to_string(i) + "]");
+        DirectionalLight d;
+        d.direction = l.vec3("direction");
+        if (d.direction.norm() < 1e-6f) fail("{}: {}: the direction is zero", file, l.key("direction"));
+        d.direction.normalize();
+        if (l.has("color")) d.color = l.vec3("color");
+        if (l.has("shadows")) d.shadows = l.boolean("shadows");
+        if (l.has("angle_deg")) d.angularRadiusDegrees = float(l.number("angle_deg", 0, 45));
+        r.lights.push_back(d);
+      }
+    }
+    // lights.ambient_occlusion: {samples: rays per sample (0 = off), distance_mm}
+    if (lights.has("ambient_occlusion")) {
+      Reader ao = lights.object("ambient_occlusion");
+      if (ao.has("samples")) r.aoSamples = ao.integer("samples", 0, 256);
+      if (ao.has("distance_mm")) r.aoDistance = float(ao.number("distance_mm", 0.1, 10000));
+    }
+  }
+  // backdrop: {enabled, distance_mm, color}: a wall behind the head that
+  // catches its shadow.
+  if (top.has("backdrop")) {
+    Reader b = top.object("backdrop");
+    const bool enabled = b.has("enabled") ? b.boolean("enabled") : true;
+    const float z = b.has("distance_mm") ? float(b.number("distance_mm", 10, 100000)) : 1100.0f;
+    const Eigen::Vector3f color = b.has("color") ? b.vec3("color") : Eigen::Vector3f(0.3f, 0.3f, 0.3f);
+    if (enabled) {
+      if (z <= scene.headDistance) fail("{}: backdrop.distance_mm: {} is not behind the head ({} mm)", file, z, scene.headDistance);
+      StaticMesh wall;
+      const float half = 2.0f * z;  // wider than any view
+      wall.positions = {-half, -half, z, half, -half, z, half, half, z, -half, half, z};
+      wall.triangles = {0, 2, 1, 0, 3, 2};
+      wall.albedo = color;
+      scene.backdrop = wall;
+    }
+  }
+  return scene;
+}
+
+}  // namespace posetalk

@@ -1,0 +1,31 @@
+// Scene files (scenes/*.json): camera, resolution, samples, lights,
+// background, backdrop, materials' look and the face model. The keys are
+// documented in scene.cpp where they are parsed; `-D key=value` overrides any
+// of them (`-D camera.width=256 -D lights.ambient_occlusion.samples=4`).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "renderer/renderer.h"
+
+namespace posetalk {
+
+struct Scene {
+  std::string path;              // the file it came from
+  RenderSettings render;
+  std::string model = "builtin";  // "builtin" or a .ptm path (relative to the scene file)
+  float headDistance = 650.0f;    // mm: tz of the rest pose the camera frames
+  std::optional<StaticMesh> backdrop;
+};
+
+// Reads `path` (or the built-in default scene when path is empty) and applies
+// `overrides` ("key=value", value as JSON or a bare string). Throws Error
+// naming the file, the key and what was expected.
+Scene loadScene(const std::string& path, const std::vector<std::string>& overrides = {});
+
+// The default scene's JSON text, as scenes/default.json holds it.
+const char* defaultSceneJson();
+
+}  // namespace posetalk

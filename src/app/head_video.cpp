@@ -1,0 +1,45 @@
+#include "src/app/head_video.h"
+
+#include "renderer/image_output.h"
+#include "src/app/commands.h"
+#include "src/app/head_rendering.h"
+#include "src/core/error.h"
+#include "src/face/builtin_head.h"
+#include "src/face/model_file.h"
+
+namespace posetalk {
+
+HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options.scene, options.overrides)) {
+  if (!options.model.empty()) scene_.model = options.model;
+  model_ = scene_.model == "builtin" ? makeBuiltinHead() : loadModel(scene_.model);
+  const GlobalOptions& g = globalOptions();
+  scene_.render.threads = g.threads;
+  if (g.seedGiven) scene_.render.seed = g.seed;
+  std::vector<StaticMesh> props;
+  if (scene_.backdrop) props.push_back(*scene_.backdrop);
+  renderer_ = std::make_unique<Renderer>(scene_.render, renderMeshFor(model_), props);
+  vertices_.resize(model_.mean.size());
+}
+
+HeadPose HeadVideo::restPose() const {
+  HeadPose p;
+  p.tz = scene_.headDistance;
+  return p;
+}
+
+const Framebuffer& HeadVideo::render(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,
+                                     const Eigen::VectorXf& expression, uint32_t aovs) {
+  POSETALK_CHECK(identity.size() == model_.identityCount() && expression.size() == model_.expressionCount());
+  model_.evaluate(identity.data(), expression.data(), vertices_.data());
+  renderer_->setHead(vertices_.data(), poseToTransform(pose));
+  renderer_->render(uint32_t(index), frame_, aovs);
+  return frame_;
+}
+
+const uint8_t* HeadVideo::renderRgb8(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,
+                                     const Eigen::VectorXf& expression) {
+  toSrgb8(render(index, pose, identity, expression), rgb_);
+  return rgb_.data();
+}
+
+}  // namespace posetalk

@@ -1,0 +1,45 @@
+// The rendering half of synth and render: a scene, a face model and a
+// renderer, turning per-frame motion (pose + coefficients) into RGB frames.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "renderer/renderer.h"
+#include "renderer/scene.h"
+#include "src/face/head_pose.h"
+#include "src/face/morphable_model.h"
+
+namespace posetalk {
+
+struct HeadVideoOptions {
+  std::string scene;                   // a scene file, or "" for the default
+  std::vector<std::string> overrides;  // -D key=value
+  std::string model;                   // overrides the scene's model if not empty
+};
+
+class HeadVideo {
+ public:
+  explicit HeadVideo(const HeadVideoOptions& options);
+  const MorphableModel& model() const { return model_; }
+  const Scene& scene() const { return scene_; }
+  // The rest pose the default camera frames: frontal, at the scene's distance.
+  HeadPose restPose() const;
+  // Renders frame `index` of a face with these coefficients in this pose.
+  const Framebuffer& render(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,
+                            const Eigen::VectorXf& expression, uint32_t aovs = kAovNone);
+  // The same, as 8-bit sRGB for the MP4 writer.
+  const uint8_t* renderRgb8(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,
+                            const Eigen::VectorXf& expression);
+
+ private:
+  Scene scene_;
+  MorphableModel model_;
+  std::unique_ptr<Renderer> renderer_;
+  Eigen::VectorXf vertices_;
+  Framebuffer frame_;
+  std::vector<uint8_t> rgb_;
+};
+
+}  // namespace posetalk
