@@ -4,3 +4,7 @@ add_executable(bench_mux bench_mux.cpp)
 target_compile_definitions(bench_mux PRIVATE POSETALK_BIN="$<TARGET_FILE:posetalk>")
 target_link_libraries(bench_mux PRIVATE posetalk_audio OpenImageIO::OpenImageIO posetalk_warnings)
 add_dependencies(bench_mux posetalk)
+
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE posetalk_app_support posetalk_face posetalk_renderer posetalk_core
+                      posetalk_warnings)

@@ -92,21 +92,42 @@ struct Renderer::Impl {
     if (device) rtcReleaseDevice(device);
   }
 
-  void computeNormals() {
-    const int n = mesh.vertexCount;
-    std::fill(normals.begin(), normals.end(), 0.0f);
+  // Vertex -> triangles (CSR), so normals can be gathered per vertex in
+  // parallel and in a fixed order (the same bytes for any thread count).
+  std::vector<uint32_t> vertexTriStart, vertexTris;
+  std::vector<Eigen::Vector3f> faceNormals;
+
+  void buildAdjacency() {
     const size_t tris = mesh.triangles.size() / 3;
+    vertexTriStart.assign(size_t(mesh.vertexCount) + 1, 0);
+    for (uint32_t v : mesh.triangles) ++vertexTriStart[v + 1];
+    for (size_t v = 0; v < size_t(mesh.vertexCount); ++v) vertexTriStart[v + 1] += vertexTriStart[v];
+    vertexTris.resize(mesh.triangles.size());
+    std::vector<uint32_t> fill(vertexTriStart.begin(), vertexTriStart.end() - 1);
     for (size_t t = 0; t < tris; ++t) {
-      const uint32_t* i = &mesh.triangles[3 * t];
-      Eigen::Map<const Eigen::Vector3f> a(&positions[3 * i[0]]), b(&positions[3 * i[1]]), c(&positions[3 * i[2]]);
-      const Eigen::Vector3f fn = (b - a).cross(c - a);  // area-weighted
-      for (int k = 0; k < 3; ++k) Eigen::Map<Eigen::Vector3f>(&normals[3 * i[k]]) += fn;
+      for (int k = 0; k < 3; ++k) vertexTris[fill[mesh.triangles[3 * t + size_t(k)]]++] = uint32_t(t);
     }
-    for (int v = 0; v < n; ++v) {
-      Eigen::Map<Eigen::Vector3f> nv(&normals[3 * size_t(v)]);
-      const float len = nv.norm();
-      if (len > 0) nv /= len;
-    }
+    faceNormals.resize(tris);
+  }
+
+  void computeNormals() {
+    const size_t tris = mesh.triangles.size() / 3;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, tris, 4096), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t t = r.begin(); t < r.end(); ++t) {
+        const uint32_t* i = &mesh.triangles[3 * t];
+        Eigen::Map<const Eigen::Vector3f> a(&positions[3 * i[0]]), b(&positions[3 * i[1]]), c(&positions[3 * i[2]]);
+        faceNormals[t] = (b - a).cross(c - a);  // area-weighted
+      }
+    });
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, size_t(mesh.vertexCount), 4096), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t v = r.begin(); v < r.end(); ++v) {
+        Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+        for (uint32_t k = vertexTriStart[v]; k < vertexTriStart[v + 1]; ++k) sum += faceNormals[vertexTris[k]];
+        const float len = sum.norm();
+        Eigen::Map<Eigen::Vector3f> out(&normals[3 * v]);
+        out = len > 0 ? Eigen::Vector3f(sum / len) : sum;
+      }
+    });
   }
 
   Eigen::Vector3f textureLookup(float u, float v) const {
@@ -122,12 +143,9 @@ struct Renderer::Impl {
     return (at(x0, y0) * (1 - fx) + at(x1, y0) * fx) * (1 - fy) + (at(x0, y1) * (1 - fx) + at(x1, y1) * fx) * fy;
   }
 
-  bool occluded(RTCIntersectContext& ctx, const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tfar) {
-    RTCRay r = makeRay(org, dir, kRayEpsilon, tfar);
-    rtcOccluded1(scene, &ctx, &r);
-    rays.fetch_add(1, std::memory_order_relaxed);
-    return r.tfar < 0;  // Embree sets tfar to -inf on a hit
-  }
+  // Rays traced by the current tile; added to `rays` once per tile, because
+  // an atomic increment per ray makes the cores fight over one cache line.
+  static thread_local uint64_t tileRays;
 
   struct Surface {
     Eigen::Vector3f position, normal, albedo;
@@ -165,39 +183,39 @@ struct Renderer::Impl {
     return sf;
   }
 
-  Eigen::Vector3f shade(RTCIntersectContext& ctx, const Surface& sf, const Eigen::Vector3f& dir, const SampleKey& key) {
-    const Eigen::Vector3f view = -dir;
-    float ao = 1.0f;
-    if (s.aoSamples > 0) {
-      int open = 0;
-      for (int k = 0; k < s.aoSamples; ++k) {
-        const Eigen::Vector3f d = sampleCosine(sf.normal, sample1D(key, 10 + 2 * uint32_t(k)), sample1D(key, 11 + 2 * uint32_t(k)));
-        if (!occluded(ctx, sf.position, d, s.aoDistance)) ++open;
+  // Occlusion tests for a batch of rays, 8 at a time: rays from neighbouring
+  // pixels towards one light (or hemisphere) are coherent, which packets use.
+  void occludedBatch(RTCIntersectContext& ctx, const std::vector<Eigen::Vector3f>& org,
+                     const std::vector<Eigen::Vector3f>& dir, float tfar, std::vector<uint8_t>& blocked) {
+    const size_t n = org.size();
+    blocked.assign(n, 0);
+    for (size_t k = 0; k < n; k += 8) {
+      alignas(32) RTCRay8 r;
+      alignas(32) int valid[8];
+      for (int l = 0; l < 8; ++l) {
+        const size_t i = k + size_t(l);
+        valid[l] = i < n ? -1 : 0;
+        const Eigen::Vector3f& o = i < n ? org[i] : org[k];
+        const Eigen::Vector3f& d = i < n ? dir[i] : dir[k];
+        r.org_x[l] = o.x(), r.org_y[l] = o.y(), r.org_z[l] = o.z();
+        r.dir_x[l] = d.x(), r.dir_y[l] = d.y(), r.dir_z[l] = d.z();
+        r.tnear[l] = kRayEpsilon;
+        r.tfar[l] = tfar;
+        r.time[l] = 0;
+        r.mask[l] = 0xFFFFFFFFu;
+        r.id[l] = 0;
+        r.flags[l] = 0;
       }
-      ao = float(open) / float(s.aoSamples);
+      rtcOccluded8(valid, scene, &ctx, &r);
+      for (int l = 0; l < 8 && k + size_t(l) < n; ++l) blocked[k + size_t(l)] = r.tfar[l] < 0;
     }
-    Eigen::Vector3f color = sf.albedo.cwiseProduct(shIrradiance(s.sh, sf.normal)) * ao;
-    for (size_t l = 0; l < s.lights.size(); ++l) {
-      const DirectionalLight& light = s.lights[l];
-      Eigen::Vector3f toLight = -light.direction.normalized();
-      const float nl = sf.normal.dot(toLight);
-      if (nl <= 0) continue;
-      if (light.shadows) {
-        Eigen::Vector3f d = toLight;
-        if (light.angularRadiusDegrees > 0) {
-          const float cosMax = std::cos(light.angularRadiusDegrees * float(M_PI) / 180.0f);
-          d = sampleCone(toLight, cosMax, sample1D(key, 2 + 2 * uint32_t(l)), sample1D(key, 3 + 2 * uint32_t(l)));
-        }
-        if (occluded(ctx, sf.position, d, std::numeric_limits<float>::infinity())) continue;
-      }
-      const Eigen::Vector3f h = (toLight + view).normalized();
-      const float spec = sf.material->specular * std::pow(std::max(0.0f, sf.normal.dot(h)), sf.material->shininess) *
-                         (sf.material->shininess + 8.0f) / 8.0f;  // energy-normalized Blinn-Phong
-      color += (sf.albedo * nl + Eigen::Vector3f::Constant(spec * nl)).cwiseProduct(light.color);
-    }
-    return color;
+    tileRays += n;
   }
 
+  // Shades one tile as a wavefront: for each sample, all camera rays of the
+  // tile in packets of 8, then each light's shadow rays and the AO rays of
+  // every hit in packets, then the sums. Each pixel's result depends only on
+  // its own samples, so tiles can run in any order on any thread.
   void renderTile(int tile, uint32_t frame, Framebuffer& fb, uint32_t aovs) {
     static thread_local FlushDenormals ftz;
     (void)ftz;
@@ -205,50 +223,187 @@ struct Renderer::Impl {
     const int tilesX = (cam.width + kTile - 1) / kTile;
     const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
     const int x1 = std::min(x0 + kTile, cam.width), y1 = std::min(y0 + kTile, cam.height);
+    const int w = x1 - x0, n = w * (y1 - y0);
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     const uint32_t spp = uint32_t(std::max(1, s.samplesPerPixel));
-    for (int y = y0; y < y1; ++y) {
-      for (int x = x0; x < x1; ++x) {
-        Eigen::Vector3f rgb = Eigen::Vector3f::Zero(), nrm = Eigen::Vector3f::Zero(), alb = Eigen::Vector3f::Zero();
-        Eigen::Vector2f uv = Eigen::Vector2f::Zero();
-        float z = 0;
-        uint32_t hits = 0;
-        for (uint32_t si = 0; si < spp; ++si) {
-          SampleKey key{uint32_t(x), uint32_t(y), si, frame, s.seed};
-          float dx, dy;
-          pixelOffset(key, spp, dx, dy);
-          const Eigen::Vector3f dir = cam.direction(float(x) + dx, float(y) + dy).normalized();
-          RTCRayHit rh{};
-          rh.ray = makeRay(Eigen::Vector3f::Zero(), dir, 0.0f, std::numeric_limits<float>::infinity());
-          rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-          rtcIntersect1(scene, &ctx, &rh);
-          rays.fetch_add(1, std::memory_order_relaxed);
-          if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) {
-            rgb += s.background;
-            continue;
-          }
-          const Surface sf = surfaceAt(rh, dir);
-          rgb += shade(ctx, sf, dir, key);
-          ++hits;
-          z += sf.position.z();
-          nrm += sf.normal;
-          alb += sf.albedo;
-          uv += sf.uv;
+    tileRays = 0;
+
+    // Per-thread scratch, reused from tile to tile (no allocation per tile).
+    struct Scratch {
+      std::vector<Eigen::Vector3f> rgb, nrm, alb, dirs, color, ambient, orgs, rdirs;
+      std::vector<Eigen::Vector2f> uvs;
+      std::vector<float> depth;
+      std::vector<uint32_t> hits;
+      std::vector<SampleKey> keys;
+      std::vector<Surface> surf;
+      std::vector<uint8_t> hit, blocked;
+      std::vector<int> list, facing, open;
+    };
+    static thread_local Scratch t;
+    const size_t un = size_t(n);
+    t.rgb.assign(un, Eigen::Vector3f::Zero());
+    t.nrm.assign(un, Eigen::Vector3f::Zero());
+    t.alb.assign(un, Eigen::Vector3f::Zero());
+    t.uvs.assign(un, Eigen::Vector2f::Zero());
+    t.depth.assign(un, 0.0f);
+    t.hits.assign(un, 0);
+    t.dirs.resize(un);
+    t.keys.resize(un);
+    t.surf.resize(un);
+    t.hit.resize(un);
+    t.color.resize(un);
+    t.ambient.resize(un);
+    auto& rgb = t.rgb;
+    auto& nrm = t.nrm;
+    auto& alb = t.alb;
+    auto& uvs = t.uvs;
+    auto& depth = t.depth;
+    auto& hits = t.hits;
+    auto& dirs = t.dirs;
+    auto& keys = t.keys;
+    auto& surf = t.surf;
+    auto& hit = t.hit;
+    auto& color = t.color;
+    auto& ambient = t.ambient;
+    auto& list = t.list;
+    auto& orgs = t.orgs;
+    auto& rdirs = t.rdirs;
+    auto& blocked = t.blocked;
+
+    for (uint32_t si = 0; si < spp; ++si) {
+      for (int i = 0; i < n; ++i) {
+        const int x = x0 + i % w, y = y0 + i / w;
+        keys[size_t(i)] = SampleKey{uint32_t(x), uint32_t(y), si, frame, s.seed};
+        float dx, dy;
+        pixelOffset(keys[size_t(i)], spp, dx, dy);
+        dirs[size_t(i)] = cam.direction(float(x) + dx, float(y) + dy).normalized();
+      }
+      for (int k = 0; k < n; k += 8) {  // camera rays
+        alignas(32) RTCRayHit8 rh;
+        alignas(32) int valid[8];
+        for (int l = 0; l < 8; ++l) {
+          const int i = std::min(k + l, n - 1);
+          valid[l] = k + l < n ? -1 : 0;
+          rh.ray.org_x[l] = rh.ray.org_y[l] = rh.ray.org_z[l] = 0;
+          rh.ray.dir_x[l] = dirs[size_t(i)].x(), rh.ray.dir_y[l] = dirs[size_t(i)].y(), rh.ray.dir_z[l] = dirs[size_t(i)].z();
+          rh.ray.tnear[l] = 0;
+          rh.ray.tfar[l] = std::numeric_limits<float>::infinity();
+          rh.ray.time[l] = 0;
+          rh.ray.mask[l] = 0xFFFFFFFFu;
+          rh.ray.id[l] = 0;
+          rh.ray.flags[l] = 0;
+          rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
         }
-        const size_t p = size_t(y) * size_t(cam.width) + size_t(x);
-        Eigen::Map<Eigen::Vector3f>(&fb.rgb[3 * p]) = rgb / float(spp);
-        fb.alpha[p] = float(hits) / float(spp);
-        if (hits == 0) continue;
-        const float inv = 1.0f / float(hits);
-        if (aovs & kAovDepth) fb.depth[p] = z * inv;
-        if (aovs & kAovNormal) Eigen::Map<Eigen::Vector3f>(&fb.normal[3 * p]) = nrm.normalized();
-        if (aovs & kAovAlbedo) Eigen::Map<Eigen::Vector3f>(&fb.albedo[3 * p]) = alb * inv;
-        if (aovs & kAovUv) Eigen::Map<Eigen::Vector2f>(&fb.uv[2 * p]) = uv * inv;
+        rtcIntersect8(valid, scene, &ctx, &rh);
+        for (int l = 0; l < 8 && k + l < n; ++l) {
+          const size_t i = size_t(k + l);
+          hit[i] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+          if (!hit[i]) continue;
+          RTCRayHit one{};
+          one.ray.tfar = rh.ray.tfar[l];
+          one.hit.geomID = rh.hit.geomID[l];
+          one.hit.primID = rh.hit.primID[l];
+          one.hit.u = rh.hit.u[l], one.hit.v = rh.hit.v[l];
+          one.hit.Ng_x = rh.hit.Ng_x[l], one.hit.Ng_y = rh.hit.Ng_y[l], one.hit.Ng_z = rh.hit.Ng_z[l];
+          surf[i] = surfaceAt(one, dirs[i]);
+        }
+      }
+      tileRays += uint64_t(n);
+
+      list.clear();
+      for (int i = 0; i < n; ++i) {
+        if (hit[size_t(i)]) list.push_back(i);
+      }
+      // Ambient: the SH environment, darkened by ambient occlusion.
+      for (int i : list) ambient[size_t(i)] = shIrradiance(s.sh, surf[size_t(i)].normal);
+      if (s.aoSamples > 0) {
+        std::vector<int>& open = t.open;
+        open.assign(un, 0);
+        for (int k = 0; k < s.aoSamples; ++k) {
+          orgs.clear();
+          rdirs.clear();
+          for (int i : list) {
+            const Surface& sf = surf[size_t(i)];
+            orgs.push_back(sf.position);
+            rdirs.push_back(sampleCosine(sf.normal, sample1D(keys[size_t(i)], 10 + 2 * uint32_t(k)),
+                                         sample1D(keys[size_t(i)], 11 + 2 * uint32_t(k))));
+          }
+          occludedBatch(ctx, orgs, rdirs, s.aoDistance, blocked);
+          for (size_t j = 0; j < list.size(); ++j) open[size_t(list[j])] += !blocked[j];
+        }
+        for (int i : list) ambient[size_t(i)] *= float(open[size_t(i)]) / float(s.aoSamples);
+      }
+      for (int i : list) color[size_t(i)] = surf[size_t(i)].albedo.cwiseProduct(ambient[size_t(i)]);
+      // Direct light, with each light's shadow rays traced together.
+      for (size_t l = 0; l < s.lights.size(); ++l) {
+        const DirectionalLight& light = s.lights[l];
+        const Eigen::Vector3f toLight = -light.direction.normalized();
+        std::vector<int>& facing = t.facing;
+        facing.clear();
+        orgs.clear();
+        rdirs.clear();
+        for (int i : list) {
+          if (surf[size_t(i)].normal.dot(toLight) <= 0) continue;
+          facing.push_back(i);
+          Eigen::Vector3f d = toLight;
+          if (light.shadows && light.angularRadiusDegrees > 0) {
+            const float cosMax = std::cos(light.angularRadiusDegrees * float(M_PI) / 180.0f);
+            d = sampleCone(toLight, cosMax, sample1D(keys[size_t(i)], 2 + 2 * uint32_t(l)),
+                           sample1D(keys[size_t(i)], 3 + 2 * uint32_t(l)));
+          }
+          orgs.push_back(surf[size_t(i)].position);
+          rdirs.push_back(d);
+        }
+        if (light.shadows) {
+          occludedBatch(ctx, orgs, rdirs, std::numeric_limits<float>::infinity(), blocked);
+        } else {
+          blocked.assign(facing.size(), 0);
+        }
+        for (size_t j = 0; j < facing.size(); ++j) {
+          if (blocked[j]) continue;
+          const size_t i = size_t(facing[j]);
+          const Surface& sf = surf[i];
+          const float nl = sf.normal.dot(toLight);
+          const Eigen::Vector3f h = (toLight - dirs[i]).normalized();
+          // Energy-normalized Blinn-Phong lobe.
+          const float spec = sf.material->specular * std::pow(std::max(0.0f, sf.normal.dot(h)), sf.material->shininess) *
+                             (sf.material->shininess + 8.0f) / 8.0f;
+          color[i] += (sf.albedo * nl + Eigen::Vector3f::Constant(spec * nl)).cwiseProduct(light.color);
+        }
+      }
+      for (int i = 0; i < n; ++i) {
+        const size_t u = size_t(i);
+        if (!hit[u]) {
+          rgb[u] += s.background;
+          continue;
+        }
+        rgb[u] += color[u];
+        ++hits[u];
+        depth[u] += surf[u].position.z();
+        nrm[u] += surf[u].normal;
+        alb[u] += surf[u].albedo;
+        uvs[u] += surf[u].uv;
       }
     }
+    for (int i = 0; i < n; ++i) {
+      const size_t u = size_t(i);
+      const size_t p = size_t(y0 + i / w) * size_t(cam.width) + size_t(x0 + i % w);
+      Eigen::Map<Eigen::Vector3f>(&fb.rgb[3 * p]) = rgb[u] / float(spp);
+      fb.alpha[p] = float(hits[u]) / float(spp);
+      if (hits[u] == 0) continue;
+      const float inv = 1.0f / float(hits[u]);
+      if (aovs & kAovDepth) fb.depth[p] = depth[u] * inv;
+      if (aovs & kAovNormal) Eigen::Map<Eigen::Vector3f>(&fb.normal[3 * p]) = nrm[u].normalized();
+      if (aovs & kAovAlbedo) Eigen::Map<Eigen::Vector3f>(&fb.albedo[3 * p]) = alb[u] * inv;
+      if (aovs & kAovUv) Eigen::Map<Eigen::Vector2f>(&fb.uv[2 * p]) = uvs[u] * inv;
+    }
+    rays.fetch_add(tileRays, std::memory_order_relaxed);
   }
 };
+
+thread_local uint64_t Renderer::Impl::tileRays = 0;
 
 Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<StaticMesh> props)
     : impl_(std::make_unique<Impl>()) {
@@ -272,6 +427,7 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   const size_t nv = size_t(d.mesh.vertexCount);
   d.positions.assign(nv * 3 + 4, 0.0f);  // +padding: Embree reads vertices with 16-byte loads
   d.normals.assign(nv * 3, 0.0f);
+  d.buildAdjacency();
   d.head = rtcNewGeometry(d.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   rtcSetSharedGeometryBuffer(d.head, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, d.positions.data(), 0,
                              3 * sizeof(float), nv);
@@ -302,15 +458,18 @@ uint64_t Renderer::lastRayCount() const { return impl_->lastRays; }
 
 void Renderer::setHead(const float* modelPositions, const Eigen::Affine3f& modelToCamera) {
   Impl& d = *impl_;
-  const int n = d.mesh.vertexCount;
-  for (int v = 0; v < n; ++v) {
-    Eigen::Map<Eigen::Vector3f>(&d.positions[3 * size_t(v)]) =
-        modelToCamera * Eigen::Map<const Eigen::Vector3f>(&modelPositions[3 * size_t(v)]);
-  }
-  d.computeNormals();
-  rtcUpdateGeometryBuffer(d.head, RTC_BUFFER_TYPE_VERTEX, 0);
-  rtcCommitGeometry(d.head);
-  d.arena->execute([&] { rtcCommitScene(d.scene); });
+  const size_t n = size_t(d.mesh.vertexCount);
+  d.arena->execute([&] {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 4096), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t v = r.begin(); v < r.end(); ++v) {
+        Eigen::Map<Eigen::Vector3f>(&d.positions[3 * v]) = modelToCamera * Eigen::Map<const Eigen::Vector3f>(&modelPositions[3 * v]);
+      }
+    });
+    d.computeNormals();
+    rtcUpdateGeometryBuffer(d.head, RTC_BUFFER_TYPE_VERTEX, 0);
+    rtcCommitGeometry(d.head);
+    rtcCommitScene(d.scene);
+  });
   d.headSet = true;
 }
 

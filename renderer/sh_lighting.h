@@ -18,19 +18,20 @@ using ShCoefficients = std::array<float, 27>;
 // camera has y up and z towards the viewer, so the normal is turned first.
 inline Eigen::Vector3f shIrradiance(const ShCoefficients& sh, const Eigen::Vector3f& nCamera) {
   const float x = nCamera.x(), y = -nCamera.y(), z = -nCamera.z();
-  const float pi = float(M_PI);
-  const float a0 = pi, a1 = 2 * pi / std::sqrt(3.0f), a2 = 2 * pi / std::sqrt(8.0f);
-  const float c0 = 1 / std::sqrt(4 * pi), c1 = std::sqrt(3.0f) / std::sqrt(4 * pi),
-              c2 = 3 * std::sqrt(5.0f) / std::sqrt(12 * pi);
-  const float basis[9] = {a0 * c0,
-                          -a1 * c1 * y,
-                          a1 * c1 * z,
-                          -a1 * c1 * x,
-                          a2 * c2 * x * y,
-                          -a2 * c2 * y * z,
-                          0.5f * a2 * c2 / std::sqrt(3.0f) * (3 * z * z - 1),
-                          -a2 * c2 * x * z,
-                          0.5f * a2 * c2 * (x * x - y * y)};
+  // a_k c_k: Lambert's band factors times the SH normalization (compile-time constants).
+  constexpr float kPi = 3.14159265358979f;
+  constexpr float k0 = kPi * 0.28209479f;                    // pi / sqrt(4 pi)
+  constexpr float k1 = (2 * kPi / 1.7320508f) * 0.48860251f;  // 2pi/sqrt(3) * sqrt(3)/sqrt(4pi)
+  constexpr float k2 = (2 * kPi / 2.8284271f) * 1.09254843f;  // 2pi/sqrt(8) * 3 sqrt(5)/sqrt(12pi)
+  const float basis[9] = {k0,
+                          -k1 * y,
+                          k1 * z,
+                          -k1 * x,
+                          k2 * x * y,
+                          -k2 * y * z,
+                          0.5f * k2 / 1.7320508f * (3 * z * z - 1),
+                          -k2 * x * z,
+                          0.5f * k2 * (x * x - y * y)};
   Eigen::Vector3f e = Eigen::Vector3f::Zero();
   for (int c = 0; c < 3; ++c) {
     for (int k = 0; k < 9; ++k) e[c] += basis[k] * sh[size_t(c * 9 + k)];

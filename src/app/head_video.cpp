@@ -30,7 +30,12 @@ HeadPose HeadVideo::restPose() const {
 const Framebuffer& HeadVideo::render(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,
                                      const Eigen::VectorXf& expression, uint32_t aovs) {
   POSETALK_CHECK(identity.size() == model_.identityCount() && expression.size() == model_.expressionCount());
-  model_.evaluate(identity.data(), expression.data(), vertices_.data());
+  if (neutral_.size() == 0 || identity != identity_) {
+    identity_ = identity;
+    neutral_.resize(model_.mean.size());
+    model_.evaluateIdentity(identity.data(), neutral_.data());
+  }
+  model_.evaluateExpression(neutral_.data(), expression.data(), vertices_.data());
   renderer_->setHead(vertices_.data(), poseToTransform(pose));
   renderer_->render(uint32_t(index), frame_, aovs);
   return frame_;

@@ -38,6 +38,7 @@ class HeadVideo {
   MorphableModel model_;
   std::unique_ptr<Renderer> renderer_;
   Eigen::VectorXf vertices_;
+  Eigen::VectorXf identity_, neutral_;  // the last identity and its neutral face
   Framebuffer frame_;
   std::vector<uint8_t> rgb_;
 };

@@ -29,6 +29,18 @@ void MorphableModel::evaluate(const float* identity, const float* expression,
   }
 }
 
+void MorphableModel::evaluateIdentity(const float* identity, float* neutral) const {
+  evaluate(identity, nullptr, neutral);
+}
+
+void MorphableModel::evaluateExpression(const float* neutral, const float* expression, float* vertices) const {
+  Eigen::Map<Eigen::VectorXf> out(vertices, mean.size());
+  out = Eigen::Map<const Eigen::VectorXf>(neutral, mean.size());
+  if (expression && expressionCount() > 0) {
+    out.noalias() += expressionBasis * Eigen::Map<const Eigen::VectorXf>(expression, expressionCount());
+  }
+}
+
 Eigen::VectorXf MorphableModel::evaluate(const Eigen::VectorXf& identity,
                                          const Eigen::VectorXf& expression) const {
   POSETALK_CHECK(identity.size() == identityCount() && expression.size() == expressionCount());

@@ -57,6 +57,12 @@ struct MorphableModel {
   void evaluate(const float* identity, const float* expression, float* vertices) const;
   Eigen::VectorXf evaluate(const Eigen::VectorXf& identity, const Eigen::VectorXf& expression) const;
 
+  // The identity part alone (mean + B_id a_id): a person's neutral face.
+  // Speakers keep their identity for a whole video, so callers compute it once
+  // and add expressions each frame with evaluateExpression.
+  void evaluateIdentity(const float* identity, float* neutral) const;
+  void evaluateExpression(const float* neutral, const float* expression, float* vertices) const;
+
   // Throws Error (naming `what`) if sizes disagree or indices are out of range.
   void validate(const std::string& what) const;
 };

@@ -1,0 +1,100 @@
+// Renderer throughput on the built-in head deforming every frame (the jaw
+// opening and closing, as in speech), at 512x512 with the default scene's
+// shadowed key light: frames/s at 1 and 4 samples per pixel, and the
+// renderer's rays/s beside Embree's raw rtcIntersect1 throughput on the same
+// mesh in the same run (printed as a ratio). Also the morphable model's
+// vertices-from-coefficients time.
+//
+//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0]
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "renderer/renderer.h"
+#include "renderer/scene.h"
+#include "src/app/head_rendering.h"
+#include "src/face/builtin_head.h"
+#include "src/face/head_pose.h"
+
+using namespace posetalk;
+
+namespace {
+
+double seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 60, size = 512, threads = 0;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--frames") frames = std::atoi(argv[i + 1]);
+    else if (a == "--size") size = std::atoi(argv[i + 1]);
+    else if (a == "--threads") threads = std::atoi(argv[i + 1]);
+    else {
+      std::fprintf(stderr, "bench_render: unknown option %s\n", argv[i]);
+      return 2;
+    }
+  }
+  const MorphableModel model = makeBuiltinHead();
+  int jaw = 0;
+  for (int k = 0; k < model.expressionCount(); ++k) {
+    if (model.expressionNames[size_t(k)] == "jawOpen") jaw = k;
+  }
+  Eigen::VectorXf id = Eigen::VectorXf::Zero(model.identityCount()), ex = Eigen::VectorXf::Zero(model.expressionCount());
+  Eigen::VectorXf vertices(model.mean.size()), neutral(model.mean.size());
+  model.evaluateIdentity(id.data(), neutral.data());
+
+  // Vertices from coefficients: identity and expression, every frame.
+  {
+    Eigen::VectorXf idr = Eigen::VectorXf::Random(model.identityCount()), exr = Eigen::VectorXf::Random(model.expressionCount());
+    const int reps = 200;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int r = 0; r < reps; ++r) model.evaluate(idr.data(), exr.data(), vertices.data());
+    const double all = 1000 * seconds(t0) / reps;
+    const auto t1 = std::chrono::steady_clock::now();
+    for (int r = 0; r < reps; ++r) model.evaluateExpression(neutral.data(), exr.data(), vertices.data());
+    std::printf("morphable model: %d vertices: %.3f ms for all %d modes, %.3f ms for the %d expression modes\n",
+                model.vertexCount(), all, model.identityCount() + model.expressionCount(),
+                1000 * seconds(t1) / reps, model.expressionCount());
+  }
+
+  std::printf("renderer: %dx%d, built-in head (%d triangles) deforming every frame, default scene lights\n", size, size,
+              model.triangleCount());
+  double raw = 0;
+  for (int spp : {1, 4}) {
+    Scene scene = loadScene("", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size),
+                                 "samples=" + std::to_string(spp)});
+    scene.render.threads = threads;
+    Renderer renderer(scene.render, renderMeshFor(model));
+    HeadPose pose;
+    pose.tz = scene.headDistance;
+    Framebuffer fb;
+    uint64_t rays = 0;
+    double renderTime = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int f = 0; f < frames; ++f) {
+      ex[jaw] = 0.3f + 0.3f * std::sin(0.5f * float(f));
+      pose.yaw = 0.2f * std::sin(0.1f * float(f));
+      model.evaluateExpression(neutral.data(), ex.data(), vertices.data());  // as synth does
+      renderer.setHead(vertices.data(), poseToTransform(pose));
+      const auto r0 = std::chrono::steady_clock::now();
+      renderer.render(uint32_t(f), fb);
+      renderTime += seconds(r0);
+      rays += renderer.lastRayCount();
+    }
+    const double total = seconds(t0);
+    if (spp == 1) raw = renderer.rawIntersectRaysPerSecond(20);
+    std::printf("  %d spp: %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms), %.1f Mrays/s\n", spp,
+                frames / total, 1000 * total / frames, 1000 * renderTime / frames, rays / renderTime / 1e6);
+    if (spp == 1) {
+      std::printf("  raw Embree rtcIntersect1, primary rays, same mesh: %.1f Mrays/s\n", raw / 1e6);
+      std::printf("  ratio renderer/raw (rays/s, shading included): %.2f\n", rays / renderTime / raw);
+    }
+  }
+  return 0;
+}
