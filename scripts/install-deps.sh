@@ -18,7 +18,14 @@ PACKAGES="
   libgtest-dev libgmock-dev libbenchmark-dev
 "
 
-if [ "$(id -u)" -eq 0 ]; then SUDO=""; else SUDO="sudo"; fi
+if [ "$(id -u)" -eq 0 ]; then
+  SUDO=""
+elif command -v sudo >/dev/null 2>&1; then
+  SUDO="sudo"
+else
+  echo "install-deps: run as root or install sudo first" >&2
+  exit 1
+fi
 export DEBIAN_FRONTEND=noninteractive
 
 # (openimageio-tools: Debian's OpenImageIO CMake config refers to its binaries.)
@@ -32,9 +39,10 @@ done
 
 if [ -n "$missing" ]; then
   echo "install-deps: installing:$missing" >&2
-  $SUDO apt-get update -q
+  # sudo resets the environment: pass DEBIAN_FRONTEND through env.
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -q
   # shellcheck disable=SC2086
-  $SUDO apt-get install -y -q --no-install-recommends $missing
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends $missing
 fi
 
 # LibTorch on Debian's reference BLAS is 13-30x slower than on OpenBLAS:

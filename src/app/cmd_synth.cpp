@@ -68,7 +68,8 @@ void addSynthCommand(CLI::App& app) {
       "following the speech's loudness, and blinks.");
   auto* audio = cmd->add_option("--audio", o->audio, "Any audio or video file FFmpeg reads");
   cmd->add_option("--text", o->text, "Speak this text with espeak-ng instead of an audio file")
-      ->excludes(audio);
+      ->excludes(audio)
+      ->check([](const std::string& t) { return t.find_first_not_of(" \t\n") == std::string::npos ? std::string("is empty") : std::string(); });
   cmd->add_option("-o,--output", o->output, "The MP4 to write")->required();
   cmd->add_option("--scene", o->scene, "A scene file (scenes/*.json); default: the built-in scene");
   cmd->add_option("-D", o->overrides, "Override a scene key: -D camera.width=256 -D samples=8");

@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -153,6 +154,11 @@ struct AudioDecoder::Impl {
     int got = swr_convert(swr, &dst, capacity, in, inFrames);
     if (got < 0) fail("{}: resampling failed: {}", path, avError(got));
     pending.resize(old + size_t(got) * out.channels);
+    // A float file may hold NaN or infinity, which would poison the features
+    // and make the AAC encoder refuse the sound track: such samples are silence.
+    for (size_t i = old; i < pending.size(); ++i) {
+      if (!std::isfinite(pending[i])) pending[i] = 0.0f;
+    }
   }
 
   void convertFrame() {
@@ -204,7 +210,12 @@ struct AudioDecoder::Impl {
         decoderDone = true;
         continue;
       }
-      if (packet->stream_index == stream) avcodec_send_packet(codec, packet);
+      if (packet->stream_index == stream) {
+        rc = avcodec_send_packet(codec, packet);
+        if (rc < 0 && rc != AVERROR(EAGAIN) && ++decodeErrors > 1000) {
+          fail("{}: its audio cannot be decoded ({})", path, avError(rc));
+        }
+      }
       av_packet_unref(packet);
     }
   }
@@ -271,7 +282,14 @@ AudioDecoder::AudioDecoder(const std::string& path, AudioFormat output)
   // Decode the first samples now, so an audio stream that holds nothing is
   // reported before any output is started.
   d.fill();
-  if (d.pendingFrames() == 0) fail("{}: contains no audio samples (zero length)", path);
+  if (d.pendingFrames() == 0) {
+    if (d.decodeErrors > 0) fail("{}: its audio cannot be decoded (every packet is damaged)", path);
+    fail("{}: contains no audio samples (zero length)", path);
+  }
+  // HE-AAC and parametric stereo report half the rate or one channel until
+  // the first frame is decoded: take the rate and channels the resampler saw.
+  if (d.swrRate > 0) d.info.sampleRate = d.swrRate;
+  if (d.swrLayout.nb_channels > 0) d.info.channels = d.swrLayout.nb_channels;
 }
 
 AudioDecoder::~AudioDecoder() = default;
@@ -312,8 +330,8 @@ std::vector<float> AudioDecoder::decodeAll(const std::string& path, AudioFormat 
 }
 
 AudioFormat AudioDecoder::mp4FormatFor(const AudioInfo& info) {
-  static constexpr int kAacRates[] = {8000,  11025, 12000, 16000, 22050,
-                                      24000, 32000, 44100, 48000};
+  static constexpr int kAacRates[] = {8000,  11025, 12000, 16000, 22050, 24000,
+                                      32000, 44100, 48000, 64000, 88200, 96000};
   AudioFormat f;
   f.sampleRate = 48000;
   for (int r : kAacRates) {

@@ -19,14 +19,18 @@ namespace {
 constexpr int kSlots = 64;
 constexpr int kPathMax = 4096;
 char g_paths[kSlots][kPathMax];
-std::atomic<bool> g_used[kSlots];
+std::atomic<bool> g_used[kSlots];     // the slot's path is complete and live
+std::atomic<bool> g_claimed[kSlots];  // the slot is taken
 
 int registerTemp(const std::string& path) {
   if (path.size() >= static_cast<size_t>(kPathMax)) return -1;
+  // Claim a slot, then fill it, then publish it: the signal handler only
+  // reads slots whose path is complete.
   for (int i = 0; i < kSlots; ++i) {
     bool expected = false;
-    if (g_used[i].compare_exchange_strong(expected, true)) {
+    if (g_claimed[i].compare_exchange_strong(expected, true)) {
       std::memcpy(g_paths[i], path.c_str(), path.size() + 1);
+      g_used[i].store(true);
       return i;
     }
   }
@@ -34,7 +38,9 @@ int registerTemp(const std::string& path) {
 }
 
 void unregisterTemp(int slot) {
-  if (slot >= 0) g_used[slot].store(false);
+  if (slot < 0) return;
+  g_used[slot].store(false);
+  g_claimed[slot].store(false);
 }
 
 extern "C" void removeTempsAndExit(int sig) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 
 #include <fmt/format.h>
 
@@ -32,7 +33,15 @@ ProgressBar::ProgressBar(std::string label, int64_t total, std::string unit, boo
       start_(std::chrono::steady_clock::now()),
       lastDraw_(start_) {}
 
-ProgressBar::~ProgressBar() { finish(); }
+ProgressBar::~ProgressBar() {
+  if (std::uncaught_exceptions() > 0 && !finished_) {
+    // Unwinding for an error: clear the bar so the error is the only line.
+    if (enabled_ && tty_) std::fprintf(stderr, "\r\033[K");
+    finished_ = true;
+    return;
+  }
+  finish();
+}
 
 void ProgressBar::update(int64_t done) {
   done_ = done;

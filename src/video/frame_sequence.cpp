@@ -46,7 +46,8 @@ bool naturalLess(const std::string& a, const std::string& b) {
       ++j;
     }
   }
-  return a.size() - i < b.size() - j;
+  if (a.size() - i != b.size() - j) return a.size() - i < b.size() - j;
+  return a < b;  // "f1" and "f01" compare equal above: keep the order total
 }
 
 float srgbEncode(float linear) {
@@ -85,7 +86,8 @@ FrameSequence::FrameSequence(const std::string& spec, const std::string& option)
   std::error_code ec;
   if (fs::is_directory(spec, ec)) {
     for (const auto& entry : fs::directory_iterator(spec, ec)) {
-      if (entry.is_regular_file(ec) && isFrameImageFile(entry.path().string())) {
+      std::error_code fileEc;  // a dangling link is skipped, not a listing error
+      if (entry.is_regular_file(fileEc) && isFrameImageFile(entry.path().string())) {
         paths_.push_back(entry.path().string());
       }
     }
@@ -109,7 +111,9 @@ FrameSequence::FrameSequence(const std::string& spec, const std::string& option)
     for (const auto& entry : fs::directory_iterator(dir, ec)) {
       std::smatch m;
       std::string name = entry.path().filename().string();
-      if (entry.is_regular_file(ec) && std::regex_match(name, m, rx)) {
+      std::error_code fileEc;
+      if (entry.is_regular_file(fileEc) && std::regex_match(name, m, rx)) {
+        if (m[1].length() > 18) fail("{}: its frame number is too long", entry.path().string());
         numbered.emplace_back(std::stoll(m[1].str()), entry.path().string());
       }
     }
@@ -155,6 +159,8 @@ void FrameSequence::read(size_t i, std::vector<uint8_t>& rgb) const {
   const int nch = spec.nchannels;
   const size_t pixels = size_t(width_) * size_t(height_);
   rgb.resize(pixels * 3);
+  // OpenImageIO hands PNG alpha over associated (premultiplied), as EXR
+  // stores it, so dropping alpha composites every frame over black.
   auto channel = [nch](size_t px, int c) { return px * size_t(nch) + size_t(nch >= 3 ? c : 0); };
 
   const bool linear = spec.format.is_floating_point() &&

@@ -32,8 +32,8 @@ constexpr const char* kPresets[] = {"ultrafast", "superfast", "veryfast", "faste
 FrameRate parseFrameRate(const std::string& text, const std::string& option) {
   AVRational r{0, 1};
   if (av_parse_video_rate(&r, text.c_str()) < 0 || r.num <= 0 || r.den <= 0 ||
-      av_q2d(r) > 1000.0) {
-    fail("{} {}: expected a frame rate such as 30, 29.97 or 30000/1001 (at most 1000)", option,
+      av_q2d(r) > 1000.0 || av_q2d(r) < 1.0) {
+    fail("{} {}: expected a frame rate such as 30, 29.97 or 30000/1001 (1 to 1000)", option,
          text);
   }
   return {r.num, r.den};
