@@ -20,6 +20,7 @@ posetalk_test(video_test mp4_writer_test.cpp)
 posetalk_test(cli_test cli_test.cpp)
 posetalk_test(face_test face_test.cpp)
 posetalk_test(renderer_test renderer_test.cpp)
+target_compile_definitions(renderer_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 posetalk_test(golden_test golden_test.cpp)
 target_compile_definitions(golden_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                            POSETALK_BINARY_DIR="${CMAKE_BINARY_DIR}")

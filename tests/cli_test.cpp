@@ -364,3 +364,62 @@ INSTANTIATE_TEST_SUITE_P(Signals, Interrupted, ::testing::Values("TERM", "KILL")
 
 }  // namespace
 }  // namespace posetalk
+
+#include "src/core/npy.h"
+
+namespace posetalk {
+namespace {
+
+void writePoses(const std::string& path, int n) {
+  std::ofstream f(path);
+  // OpenFace pads its column names with spaces.
+  f << "frame, face_id, timestamp, confidence, success, pose_Tx, pose_Ty, pose_Tz, pose_Rx, pose_Ry, pose_Rz\n";
+  for (int i = 0; i < n; ++i) {
+    f << i + 1 << ", 0, " << i / 30.0 << ", 0.98, 1, 0, 0, 650, 0, " << 0.1 * i << ", 0\n";
+  }
+}
+
+TEST(Render, WritesNumberedFramesAndResumes) {
+  ScratchDir dir;
+  writePoses(dir / "poses.csv", 3);
+  const std::string out = dir / "out";
+  fs::create_directories(out);
+  const std::string common = "render -D camera.width=48 -D camera.height=48 -D samples=1 --motion " +
+                             quote(dir / "poses.csv");
+  const std::string base = common + " -o " + quote(out + "/f.####.png");
+  test::CommandResult r = test::posetalk(base);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  for (const char* f : {"f.0001.png", "f.0002.png", "f.0003.png"}) EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  // --resume leaves finished frames alone; --frames renders a range only.
+  fs::remove(out + "/f.0002.png");
+  const auto before = fs::last_write_time(out + "/f.0001.png");
+  r = test::posetalk(base + " --resume");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out + "/f.0002.png"));
+  EXPECT_EQ(fs::last_write_time(out + "/f.0001.png"), before);
+  r = test::posetalk(common + " --frames 3 --aovs z,n,mask -o " + quote(out + "/g.%03d.exr"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out + "/g.003.exr"));
+  EXPECT_FALSE(fs::exists(out + "/g.001.exr"));
+}
+
+TEST(Render, BadMotionIsNamed) {
+  ScratchDir dir;
+  writePoses(dir / "poses.csv", 2);
+  std::ofstream(dir / "noposes.csv") << "frame,timestamp\n1,0\n";
+  std::vector<float> wrong(2 * 5, 0.0f);
+  writeNpy(dir / "wrong.npy", wrong.data(), {2, 5});
+  const std::string out = dir / "f.####.png";
+  expectCleanFailure(dir, out, {"render --motion " + quote(dir / "noposes.csv") + " -o " + quote(out), "no pose_Tx column"});
+  expectCleanFailure(dir, out, {"render --motion " + quote(dir / "poses.csv") + " --coeffs " + quote(dir / "wrong.npy") +
+                                    " -o " + quote(out), "wrong.npy: expected [frames, 70]"});
+  expectCleanFailure(dir, out, {"render --motion " + quote(dir / "poses.csv") + " --frames 5-9 -o " + quote(out),
+                                "--frames 5-9: the motion has frames 1-2"});
+  expectCleanFailure(dir, out, {"render --motion " + quote(dir / "poses.csv") + " -o " + quote(dir / "single.png"),
+                                "need a frame number"});
+  expectCleanFailure(dir, out, {"render --motion " + quote(dir / "poses.csv") + " --scene " + quote(dir / "none.json") +
+                                    " -o " + quote(out), "none.json: no such scene file"});
+}
+
+}  // namespace
+}  // namespace posetalk

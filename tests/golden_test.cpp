@@ -43,6 +43,8 @@ struct GoldenCase {
   uint32_t aovs = kAovNone;
 };
 
+void PrintTo(const GoldenCase& c, std::ostream* os) { *os << c.name; }
+
 Framebuffer renderCase(const GoldenCase& c) {
   HeadVideoOptions o{kScene, c.overrides, c.model};
   HeadVideo video(o);

@@ -190,3 +190,68 @@ TEST(ImageOutput, WritesPngAndLayeredExr) {
 
 }  // namespace
 }  // namespace posetalk
+
+#include <fstream>
+
+#include "renderer/scene.h"
+
+namespace posetalk {
+namespace {
+
+// A bad scene file names the file, the key and what was expected.
+void expectSceneError(const std::string& json, const std::vector<std::string>& overrides,
+                      const std::string& words) {
+  test::ScratchDir dir;
+  const std::string path = dir / "s.json";
+  std::ofstream(path) << json;
+  try {
+    loadScene(path, overrides);
+    ADD_FAILURE() << "accepted: " << json;
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(words), std::string::npos) << m;
+    if (words.rfind("-D", 0) != 0) {
+      EXPECT_NE(m.find(path), std::string::npos) << m;
+    }
+  }
+}
+
+TEST(Scene, BadFilesNameTheKeyAndWhatWasExpected) {
+  const std::string cam = R"("camera": {"width": 64, "height": 64})";
+  expectSceneError("{" + cam + ", \"samples\": \"many\"}", {}, "samples: expected an integer from 1 to 4096, got \"many\"");
+  expectSceneError(R"({"camera": {"width": -3, "height": 64}})", {}, "camera.width: expected an integer");
+  expectSceneError("{" + cam + ", \"lights\": {\"directional\": [{\"direction\": [0, 1]}]}}", {},
+                   "lights.directional[0].direction: expected an array of 3 numbers");
+  expectSceneError("{" + cam + ", \"camra\": {}}", {}, "unknown key camra");
+  expectSceneError("{" + cam + ", \"lights\": {\"sh\": [1, 2]}}", {}, "lights.sh: expected an array of 27 numbers");
+  expectSceneError("{ \"camera\": ", {}, "not valid JSON");
+  expectSceneError("{" + cam + "}", {"camera.width"}, "-D camera.width: expected key=value");
+  expectSceneError("{" + cam + "}", {"lens.zoom=2"}, "has no lens");
+  expectSceneError("{" + cam + "}", {"camera.width=wide"}, "camera.width: expected an integer");
+  EXPECT_THROW(loadScene("/nonexistent/scene.json"), Error);
+}
+
+TEST(Scene, DefaultsAndOverridesApply) {
+  Scene def = loadScene("");
+  EXPECT_EQ(def.render.camera.width, 512);
+  EXPECT_EQ(def.render.samplesPerPixel, 4);
+  EXPECT_EQ(def.model, "builtin");
+  Scene s = loadScene("", {"camera.width=200", "samples=9", "lights.directional=[]", "backdrop.enabled=true"});
+  EXPECT_EQ(s.render.camera.width, 200);
+  EXPECT_EQ(s.render.samplesPerPixel, 9);
+  EXPECT_TRUE(s.render.lights.empty());
+  EXPECT_TRUE(s.backdrop.has_value());
+  // The framing: frame_height_mm is what the view spans at the head's distance.
+  const float spanned = 2 * def.headDistance * std::tan(0.5f * 2 * std::atan(0.5f * 512 / def.render.camera.fy));
+  EXPECT_NEAR(spanned, 330.0f, 0.5f);
+}
+
+TEST(Scene, TheFileInScenesIsTheBuiltInDefault) {
+  std::ifstream f(POSETALK_SOURCE_DIR "/scenes/default.json");
+  std::string text((std::istreambuf_iterator<char>(f)), {});
+  while (!text.empty() && text.back() == '\n') text.pop_back();
+  EXPECT_EQ(text, std::string(defaultSceneJson())) << "scenes/default.json and renderer/scene.cpp differ";
+}
+
+}  // namespace
+}  // namespace posetalk
