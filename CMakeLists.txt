@@ -57,6 +57,8 @@ endforeach()
 # Eigen: geometry and morphable-model algebra; nlohmann-json: metadata, scenes.
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(nlohmann_json REQUIRED)
+# libmatio: Deep3DFaceRecon's BFM .mat files (and the tests that write them).
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 
 include_directories(${CMAKE_CURRENT_SOURCE_DIR})
 

@@ -25,3 +25,4 @@ posetalk_test(golden_test golden_test.cpp)
 target_compile_definitions(golden_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
                            POSETALK_BINARY_DIR="${CMAKE_BINARY_DIR}")
 target_compile_definitions(face_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(face_test PRIVATE PkgConfig::MATIO)

@@ -255,3 +255,81 @@ TEST(BuiltinHead, IsBitIdenticalEveryRun) {
 
 }  // namespace
 }  // namespace posetalk
+
+#include <matio.h>
+
+#include "src/face/bfm_importer.h"
+
+namespace posetalk {
+namespace {
+
+// Writes a tiny model in BFM_model_front.mat's layout with libmatio: a
+// tetrahedron in Deep3DFaceRecon's units (100 mm), 1-based triangles.
+void writeTinyBfm(const std::string& path, bool badIndex = false) {
+  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, MAT_FT_MAT5);
+  ASSERT_NE(mat, nullptr);
+  auto put = [&](const char* name, size_t rows, size_t cols, std::vector<float> data) {
+    size_t dims[2] = {rows, cols};
+    matvar_t* v = Mat_VarCreate(name, MAT_C_SINGLE, MAT_T_SINGLE, 2, dims, data.data(), 0);
+    Mat_VarWrite(mat, v, MAT_COMPRESSION_NONE);
+    Mat_VarFree(v);
+  };
+  put("meanshape", 1, 12, {0, 0, 1, 1, 0, 0, -1, 0, 0, 0, 1, 0});
+  std::vector<float> id(12 * 2, 0.0f), ex(12 * 3, 0.0f);
+  id[0 + 2] = 0.05f;       // mode 0 moves vertex 0 forward by 5 mm
+  ex[12 * 2 + 10] = 0.1f;  // mode 2 lifts vertex 3 by 10 mm (column-major)
+  put("idBase", 12, 2, id);
+  put("exBase", 12, 3, ex);
+  put("meantex", 1, 12, std::vector<float>(12, 255.0f));
+  // Column-major [4, 3]: rows (1 2 3) (1 3 4) (1 4 2) (2 4 3).
+  put("tri", 4, 3, {1, 1, 1, 2, 2, 3, 4, 4, 3, 4, badIndex ? 9.0f : 2.0f, 3});
+  Mat_Close(mat);
+}
+
+TEST(BfmImporter, ReadsDeep3DFaceReconsLayoutInMillimetres) {
+  ScratchDir dir;
+  writeTinyBfm(dir / "BFM_model_front.mat");
+  MorphableModel m = importBfm(dir / "BFM_model_front.mat");
+  EXPECT_EQ(m.vertexCount(), 4);
+  EXPECT_EQ(m.identityCount(), 2);
+  EXPECT_EQ(m.expressionCount(), 3);
+  EXPECT_FLOAT_EQ(m.mean[2], 100.0f);  // 1 stored unit = 100 mm
+  EXPECT_FLOAT_EQ(m.mean[3], 100.0f);
+  ASSERT_EQ(m.triangles.size(), 12u);
+  EXPECT_EQ((std::vector<uint32_t>(m.triangles.begin(), m.triangles.begin() + 6)), (std::vector<uint32_t>{0, 1, 2, 0, 2, 3}));
+  Eigen::VectorXf id = Eigen::VectorXf::Zero(2), ex = Eigen::VectorXf::Zero(3);
+  id[0] = 1;
+  ex[2] = 1;
+  Eigen::VectorXf v = m.evaluate(id, ex);
+  EXPECT_NEAR(v[2], 105.0f, 1e-4);  // + 5 mm
+  EXPECT_NEAR(v[10], 110.0f, 1e-4);  // vertex 3's y + 10 mm
+  EXPECT_NEAR(m.albedo[0], 1.0f, 1e-6);  // meantex 255 = white
+  // And it round-trips through posetalk's own format.
+  saveModel(m, dir / "bfm.ptm");
+  EXPECT_TRUE(loadModel(dir / "bfm.ptm").mean == m.mean);
+}
+
+TEST(BfmImporter, BadFilesAreErrors) {
+  ScratchDir dir;
+  writeTinyBfm(dir / "bad.mat", true);
+  EXPECT_THROW(importBfm(dir / "bad.mat"), Error);
+  std::ofstream(dir / "text.mat") << "not a mat file";
+  EXPECT_THROW(importBfm(dir / "text.mat"), Error);
+  EXPECT_THROW(importBfm(dir / "missing.mat"), Error);
+  mat_t* mat = Mat_CreateVer((dir / "partial.mat").c_str(), nullptr, MAT_FT_MAT5);
+  size_t dims[2] = {1, 3};
+  float xyz[3] = {0, 0, 0};
+  matvar_t* var = Mat_VarCreate("meanshape", MAT_C_SINGLE, MAT_T_SINGLE, 2, dims, xyz, 0);
+  Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);
+  Mat_VarFree(var);
+  Mat_Close(mat);
+  try {
+    importBfm(dir / "partial.mat");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("has no variable idBase"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace posetalk

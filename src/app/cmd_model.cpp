@@ -5,6 +5,7 @@
 #include "src/app/encoding_options.h"
 #include "src/core/error.h"
 #include "src/core/progress.h"
+#include "src/face/bfm_importer.h"
 #include "src/face/ict_importer.h"
 #include "src/face/model_file.h"
 
@@ -59,19 +60,21 @@ void addModelCommands(CLI::App& model) {
   }
   {
     struct Options {
-      std::string ict, output;
+      std::string ict, bfm, output;
     };
     auto o = std::make_shared<Options>();
     CLI::App* cmd = model.add_subcommand(
         "import",
         "Convert a face model into posetalk's .ptm format (loads in milliseconds).\n"
         "ICT-FaceKit: a folder with generic_neutral_mesh.obj, identityNNN.obj and the\n"
-        "ARKit-named expression OBJs. Deep3DFaceRecon's BFM .mat: not built yet.");
-    cmd->add_option("--ict", o->ict, "An ICT-FaceKit folder")->required();
+        "ARKit-named expression OBJs. BFM: Deep3DFaceRecon's BFM_model_front.mat.");
+    auto* ict = cmd->add_option("--ict", o->ict, "An ICT-FaceKit folder");
+    cmd->add_option("--bfm", o->bfm, "Deep3DFaceRecon's BFM_model_front.mat")->excludes(ict);
     cmd->add_option("-o,--output", o->output, "The .ptm file to write")->required();
     cmd->callback([o] {
       applyGlobalOptions();
-      MorphableModel m = importIctFaceKit(o->ict);
+      if (o->ict.empty() && o->bfm.empty()) fail("--ict or --bfm: give the model to import");
+      MorphableModel m = o->ict.empty() ? importBfm(o->bfm) : importIctFaceKit(o->ict);
       saveModel(m, o->output);
       if (!ProgressBar::quiet()) {
         std::fprintf(stderr, "wrote %s: %d vertices, %d triangles, %d identity and %d expression modes\n",
