@@ -423,3 +423,21 @@ TEST(Render, BadMotionIsNamed) {
 
 }  // namespace
 }  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+TEST(Synth, SameBytesForAnyThreadCount) {
+  ScratchDir dir;
+  const std::string audio = makeTone(dir, "a.wav", 0.5);
+  for (const char* threads : {"1", "2"}) {
+    test::CommandResult r = test::posetalk(std::string("-q --threads ") + threads + " synth --audio " + quote(audio) +
+                                           " --width 96 --height 96 -D samples=2 -o " +
+                                           quote(dir / (std::string("t") + threads + ".mp4")));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  EXPECT_TRUE(test::readFile(dir / "t1.mp4") == test::readFile(dir / "t2.mp4"));
+}
+
+}  // namespace
+}  // namespace posetalk
