@@ -183,6 +183,13 @@ struct Renderer::Impl {
     return sf;
   }
 
+  Eigen::Vector3f backgroundAt(int x, int y) const {
+    if (s.backgroundImage.empty()) return s.background;
+    const int bx = std::min(s.backgroundWidth - 1, x * s.backgroundWidth / s.camera.width);
+    const int by = std::min(s.backgroundHeight - 1, y * s.backgroundHeight / s.camera.height);
+    return Eigen::Map<const Eigen::Vector3f>(&s.backgroundImage[(size_t(by) * size_t(s.backgroundWidth) + size_t(bx)) * 3]);
+  }
+
   // Occlusion tests for a batch of rays, 8 at a time: rays from neighbouring
   // pixels towards one light (or hemisphere) are coherent, which packets use.
   void occludedBatch(RTCIntersectContext& ctx, const std::vector<Eigen::Vector3f>& org,
@@ -376,7 +383,7 @@ struct Renderer::Impl {
       for (int i = 0; i < n; ++i) {
         const size_t u = size_t(i);
         if (!hit[u]) {
-          rgb[u] += s.background;
+          rgb[u] += backgroundAt(x0 + i % w, y0 + i / w);
           continue;
         }
         rgb[u] += color[u];

@@ -43,6 +43,10 @@ struct RenderSettings {
   PinholeCamera camera;
   int samplesPerPixel = 1;
   Eigen::Vector3f background{0.0f, 0.0f, 0.0f};  // linear
+  // An optional background image (linear RGB, rows top first), stretched to
+  // the frame; where it is set it replaces the background colour.
+  int backgroundWidth = 0, backgroundHeight = 0;
+  std::vector<float> backgroundImage;
   ShCoefficients sh{};                           // all zero: no environment light
   std::vector<DirectionalLight> lights;
   int aoSamples = 0;          // ambient-occlusion rays per sample; 0 = off

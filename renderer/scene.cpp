@@ -1,5 +1,6 @@
 #include "renderer/scene.h"
 
+#include <OpenImageIO/imageio.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -20,7 +21,7 @@ const char* kDefaultScene = R"json({
   "camera": {
     "width": 512,              "//": "image size in pixels",
     "height": 512,
-    "frame_height_mm": 330     , "//2": "height of the view at the head; or give fov_deg"
+    "frame_height_mm": 390     , "//2": "height of the view at the head; or fov_deg, or focal_px"
   },
   "samples": 4,                "//3": "samples per pixel (stratified)",
   "seed": 0,
@@ -36,7 +37,8 @@ const char* kDefaultScene = R"json({
     ],
     "ambient_occlusion": { "samples": 0, "distance_mm": 60 }
   },
-  "backdrop": { "enabled": false, "distance_mm": 1100, "color": [0.3, 0.32, 0.35] }
+  "backdrop": { "enabled": false, "distance_mm": 1100, "color": [0.3, 0.32, 0.35] },
+  "shoulders": { "enabled": true, "color": [0.1, 0.14, 0.2] }
 })json";
 
 // Walks a JSON object recording the dotted path, so errors say which key.
@@ -142,6 +144,62 @@ void applyOverride(json& root, const std::string& file, const std::string& assig
   }
 }
 
+// An image file as linear RGB (sRGB files are decoded; EXR/HDR are linear).
+std::vector<float> readImageLinear(const std::string& file, const std::string& key, const std::string& path,
+                                   int& width, int& height) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) fail("{}: {}: cannot read image {} ({})", file, key, path, OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  width = spec.width;
+  height = spec.height;
+  const int nch = spec.nchannels;
+  std::vector<float> px(size_t(width) * size_t(height) * size_t(nch));
+  if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, px.data())) {
+    fail("{}: {}: cannot read the pixels of {} ({})", file, key, path, in->geterror());
+  }
+  const bool linear = spec.format.is_floating_point();
+  std::vector<float> rgb(size_t(width) * size_t(height) * 3);
+  for (size_t i = 0; i < size_t(width) * size_t(height); ++i) {
+    for (int c = 0; c < 3; ++c) {
+      const float v = px[i * size_t(nch) + size_t(nch >= 3 ? c : 0)];
+      rgb[i * 3 + size_t(c)] = linear ? v : (v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f));
+    }
+  }
+  return rgb;
+}
+
+std::string relativeTo(const std::string& scenePath, const std::string& p) {
+  if (scenePath.empty() || std::filesystem::path(p).is_absolute()) return p;
+  return (std::filesystem::path(scenePath).parent_path() / p).string();
+}
+
+// Shoulders: a flattened ellipsoid under the neck, in camera space, lit and
+// shadowed like the head (static: they do not follow the head's pose).
+StaticMesh makeShoulders(float headDistance, const Eigen::Vector3f& albedo) {
+  StaticMesh m;
+  m.albedo = albedo;
+  const int rings = 24, segments = 48;
+  // Camera frame: y down; the top of the shoulders is 160 mm below the head's origin.
+  const Eigen::Vector3f centre(0, 245, headDistance + 25);
+  const Eigen::Vector3f radii(205, 85, 115);
+  for (int i = 0; i <= rings; ++i) {
+    const float th = float(M_PI) * float(i) / rings;
+    for (int j = 0; j < segments; ++j) {
+      const float ph = 2 * float(M_PI) * float(j) / segments;
+      m.positions.insert(m.positions.end(), {centre.x() + radii.x() * std::sin(th) * std::cos(ph),
+                                             centre.y() - radii.y() * std::cos(th),
+                                             centre.z() + radii.z() * std::sin(th) * std::sin(ph)});
+    }
+  }
+  for (int i = 0; i < rings; ++i) {
+    for (int j = 0; j < segments; ++j) {
+      const uint32_t a = uint32_t(i * segments + j), b = uint32_t(i * segments + (j + 1) % segments);
+      m.triangles.insert(m.triangles.end(), {a, b, a + uint32_t(segments), b, b + uint32_t(segments), a + uint32_t(segments)});
+    }
+  }
+  return m;
+}
+
 }  // namespace
 
 const char* defaultSceneJson() { return kDefaultScene; }
@@ -180,10 +238,14 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
     // camera.width, camera.height: pixels. camera.fov_deg: vertical field of
     // view; or camera.frame_height_mm: the height the view spans at the
     // head's distance (the "framing"); one of the two, default 330 mm.
+    // Or camera.focal_px: the focal length in pixels (as a calibrated camera gives it).
     Reader cam = top.object("camera");
     const int w = cam.integer("width", 16, 8192), h = cam.integer("height", 16, 8192);
     float fov = 0;
-    if (cam.has("fov_deg")) {
+    if (cam.has("focal_px")) {
+      if (cam.has("fov_deg") || cam.has("frame_height_mm")) fail("{}: camera: give one of focal_px, fov_deg, frame_height_mm", file);
+      fov = float(2.0 * std::atan(0.5 * h / cam.number("focal_px", 1, 1e6)) * 180.0 / M_PI);
+    } else if (cam.has("fov_deg")) {
       fov = float(cam.number("fov_deg", 1, 150));
       if (cam.has("frame_height_mm")) fail("{}: camera: give fov_deg or frame_height_mm, not both", file);
     } else {
@@ -194,7 +256,30 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
   }
   if (top.has("samples")) r.samplesPerPixel = top.integer("samples", 1, 4096);  // per pixel
   if (top.has("seed")) r.seed = uint64_t(top.integer("seed", 0, 2147483647));
-  if (top.has("background")) r.background = top.vec3("background");  // linear RGB
+  // background: a linear RGB colour [r, g, b], or an image file (stretched to the frame).
+  if (top.has("background")) {
+    if (root["background"].is_string()) {
+      r.backgroundImage = readImageLinear(file, "background", relativeTo(path, top.string("background")),
+                                          r.backgroundWidth, r.backgroundHeight);
+    } else {
+      r.background = top.vec3("background");
+    }
+  }
+  // material: {texture: an image replacing the model's skin texture (needs UVs)}
+  if (top.has("material")) {
+    Reader mat = top.object("material");
+    if (mat.has("texture")) {
+      scene.texture = readImageLinear(file, "material.texture", relativeTo(path, mat.string("texture")),
+                                      scene.textureWidth, scene.textureHeight);
+    }
+  }
+  // shoulders: {enabled, color}: a static torso under the neck.
+  if (top.has("shoulders")) {
+    Reader sh = top.object("shoulders");
+    const bool enabled = sh.has("enabled") ? sh.boolean("enabled") : true;
+    const Eigen::Vector3f color = sh.has("color") ? sh.vec3("color") : Eigen::Vector3f(0.12f, 0.16f, 0.22f);
+    if (enabled) scene.shoulders = makeShoulders(scene.headDistance, color);
+  }
   if (top.has("lights")) {
     Reader lights = top.object("lights");
     // lights.sh: 27 spherical-harmonics coefficients (r0..r8, g0..g8, b0..b8),

@@ -18,6 +18,11 @@ struct Scene {
   std::string model = "builtin";  // "builtin" or a .ptm path (relative to the scene file)
   float headDistance = 650.0f;    // mm: tz of the rest pose the camera frames
   std::optional<StaticMesh> backdrop;
+  std::optional<StaticMesh> shoulders;
+  // material.texture: an image (read with OpenImageIO) replacing the model's
+  // skin texture, linear RGB, rows top first (v = 1).
+  int textureWidth = 0, textureHeight = 0;
+  std::vector<float> texture;
 };
 
 // Reads `path` (or the built-in default scene when path is empty) and applies

@@ -243,7 +243,7 @@ TEST(Scene, DefaultsAndOverridesApply) {
   EXPECT_TRUE(s.backdrop.has_value());
   // The framing: frame_height_mm is what the view spans at the head's distance.
   const float spanned = 2 * def.headDistance * std::tan(0.5f * 2 * std::atan(0.5f * 512 / def.render.camera.fy));
-  EXPECT_NEAR(spanned, 330.0f, 0.5f);
+  EXPECT_NEAR(spanned, 390.0f, 0.5f);
 }
 
 TEST(Scene, TheFileInScenesIsTheBuiltInDefault) {
@@ -251,6 +251,27 @@ TEST(Scene, TheFileInScenesIsTheBuiltInDefault) {
   std::string text((std::istreambuf_iterator<char>(f)), {});
   while (!text.empty() && text.back() == '\n') text.pop_back();
   EXPECT_EQ(text, std::string(defaultSceneJson())) << "scenes/default.json and renderer/scene.cpp differ";
+}
+
+}  // namespace
+}  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+TEST(Scene, FocalLengthBackgroundImageTextureAndShoulders) {
+  test::ScratchDir dir;
+  test::writeSolidPng(dir / "bg.png", 8, 8, 255, 0, 0);
+  std::ofstream(dir / "s.json") << R"({"camera": {"width": 64, "height": 48, "focal_px": 100},
+    "background": "bg.png", "material": {"texture": "bg.png"}, "shoulders": {"enabled": true}})";
+  Scene s = loadScene(dir / "s.json");
+  EXPECT_FLOAT_EQ(s.render.camera.fy, 100.0f);
+  EXPECT_EQ(s.render.backgroundWidth, 8);
+  EXPECT_NEAR(s.render.backgroundImage[0], 1.0f, 1e-6);  // sRGB 255 red, linear 1
+  EXPECT_EQ(s.textureWidth, 8);
+  EXPECT_TRUE(s.shoulders.has_value());
+  std::ofstream(dir / "t.json") << R"({"camera": {"width": 64, "height": 48}, "background": "missing.png"})";
+  EXPECT_THROW(loadScene(dir / "t.json"), Error);
 }
 
 }  // namespace

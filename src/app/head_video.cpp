@@ -17,7 +17,16 @@ HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options
   if (g.seedGiven) scene_.render.seed = g.seed;
   std::vector<StaticMesh> props;
   if (scene_.backdrop) props.push_back(*scene_.backdrop);
-  renderer_ = std::make_unique<Renderer>(scene_.render, renderMeshFor(model_), props);
+  if (scene_.shoulders) props.push_back(*scene_.shoulders);
+  RenderMesh mesh = renderMeshFor(model_);
+  if (!scene_.texture.empty()) {
+    if (model_.uvs.empty()) fail("{}: material.texture: model {} has no UVs to map a texture with", scene_.path, model_.name);
+    mesh.albedo.clear();
+    mesh.texture = scene_.texture;
+    mesh.textureWidth = scene_.textureWidth;
+    mesh.textureHeight = scene_.textureHeight;
+  }
+  renderer_ = std::make_unique<Renderer>(scene_.render, std::move(mesh), props);
   vertices_.resize(model_.mean.size());
 }
 
