@@ -58,9 +58,15 @@ int main(int argc, char** argv) {
     const double all = 1000 * seconds(t0) / reps;
     const auto t1 = std::chrono::steady_clock::now();
     for (int r = 0; r < reps; ++r) model.evaluateExpression(neutral.data(), exr.data(), vertices.data());
-    std::printf("morphable model: %d vertices: %.3f ms for all %d modes, %.3f ms for the %d expression modes\n",
-                model.vertexCount(), all, model.identityCount() + model.expressionCount(),
-                1000 * seconds(t1) / reps, model.expressionCount());
+    const double spans = 1000 * seconds(t1) / reps;
+    MorphableModel dense = model;
+    dense.expressionSpans.clear();
+    const auto t2 = std::chrono::steady_clock::now();
+    for (int r = 0; r < reps; ++r) dense.evaluateExpression(neutral.data(), exr.data(), vertices.data());
+    std::printf("morphable model, %d vertices: all %d modes dense %.3f ms; per frame (identity cached), %d expression "
+                "modes: %.3f ms by spans vs %.3f ms dense\n",
+                model.vertexCount(), model.identityCount() + model.expressionCount(), all, model.expressionCount(),
+                spans, 1000 * seconds(t2) / reps);
   }
 
   std::printf("renderer: %dx%d, built-in head (%d triangles) deforming every frame, default scene lights\n", size, size,

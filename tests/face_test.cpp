@@ -333,3 +333,27 @@ TEST(BfmImporter, BadFilesAreErrors) {
 
 }  // namespace
 }  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+TEST(MorphableModel, SpanEvaluationEqualsDense) {
+  MorphableModel m = makeBuiltinHead();
+  ASSERT_EQ(m.expressionSpans.size(), size_t(m.expressionCount()));
+  size_t touched = 0;
+  for (const auto& spans : m.expressionSpans) {
+    for (const auto& [b, e] : spans) touched += size_t(e - b);
+  }
+  // Local modes: on average a mode moves well under half of the head.
+  EXPECT_LT(double(touched) / double(m.expressionCount()), 0.5 * double(m.mean.size()));
+  Eigen::VectorXf id = Eigen::VectorXf::Random(m.identityCount());
+  Eigen::VectorXf ex = Eigen::VectorXf::Random(m.expressionCount());
+  Eigen::VectorXf neutral(m.mean.size()), spans(m.mean.size());
+  m.evaluateIdentity(id.data(), neutral.data());
+  m.evaluateExpression(neutral.data(), ex.data(), spans.data());
+  const Eigen::VectorXf dense = m.mean + m.identityBasis * id + m.expressionBasis * ex;
+  EXPECT_LT((spans - dense).cwiseAbs().maxCoeff(), 1e-3f);  // mm
+}
+
+}  // namespace
+}  // namespace posetalk

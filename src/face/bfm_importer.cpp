@@ -146,6 +146,7 @@ MorphableModel importBfm(const std::string& matPath) {
   m.source = "Basel Face Model 2009 front (Deep3DFaceRecon's BFM_model_front.mat) imported from " +
              std::filesystem::absolute(matPath).lexically_normal().string();
   m.validate(matPath);
+  m.buildExpressionSpans();
   return m;
 }
 

@@ -312,6 +312,11 @@ Eigen::VectorXf modeFrom(const FieldContext& ctx, const Field& field, bool eyesF
     } else if (L.part[i] == Part::kEyeRight) {
       disp[i] = dEyeR;
     }
+    // Below a micrometre a Gaussian's tail is noise: cut it, so each mode is
+    // exactly zero away from what it moves (and evaluates only there).
+    for (int k = 0; k < 3; ++k) {
+      if (std::abs(disp[i][k]) < 1e-3f) disp[i][k] = 0.0f;
+    }
     mode.segment<3>(Eigen::Index(3 * i)) = disp[i];
   }
   return mode;
@@ -621,6 +626,7 @@ MorphableModel makeBuiltinHead() {
     if (lipWeight(p) > 0.25f) m.regions["lips"].push_back(id);
   }
   m.validate("the built-in head");
+  m.buildExpressionSpans();
   return m;
 }
 

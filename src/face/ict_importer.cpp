@@ -188,6 +188,7 @@ MorphableModel importIctFaceKit(const std::string& folder) {
              std::to_string(m.identityCount()) + " identities, " +
              std::to_string(m.expressionCount()) + " expressions";
   m.validate(folder);
+  m.buildExpressionSpans();
   return m;
 }
 

@@ -169,6 +169,7 @@ MorphableModel loadModel(const std::string& path) {
     fail("{}: damaged metadata ({})", path, e.what());
   }
   m.validate(path);
+  m.buildExpressionSpans();
   return m;
 }
 

@@ -36,8 +36,37 @@ void MorphableModel::evaluateIdentity(const float* identity, float* neutral) con
 void MorphableModel::evaluateExpression(const float* neutral, const float* expression, float* vertices) const {
   Eigen::Map<Eigen::VectorXf> out(vertices, mean.size());
   out = Eigen::Map<const Eigen::VectorXf>(neutral, mean.size());
-  if (expression && expressionCount() > 0) {
+  if (!expression || expressionCount() == 0) return;
+  if (expressionSpans.size() != size_t(expressionCount())) {
     out.noalias() += expressionBasis * Eigen::Map<const Eigen::VectorXf>(expression, expressionCount());
+    return;
+  }
+  // Mode by mode, span by span: each row sums its modes in mode order, so the
+  // result does not depend on how the spans fall.
+  for (int c = 0; c < expressionCount(); ++c) {
+    const float w = expression[c];
+    if (w == 0.0f) continue;
+    for (const auto& [begin, end] : expressionSpans[size_t(c)]) {
+      out.segment(begin, end - begin) += w * expressionBasis.col(c).segment(begin, end - begin);
+    }
+  }
+}
+
+void MorphableModel::buildExpressionSpans() {
+  expressionSpans.assign(size_t(expressionCount()), {});
+  const int vertices = vertexCount();
+  constexpr int kGap = 8;  // vertices: closer spans are merged (fewer, longer loops)
+  for (int c = 0; c < expressionCount(); ++c) {
+    auto& spans = expressionSpans[size_t(c)];
+    const auto col = expressionBasis.col(c);
+    for (int v = 0; v < vertices; ++v) {
+      if (col[3 * v] == 0.0f && col[3 * v + 1] == 0.0f && col[3 * v + 2] == 0.0f) continue;
+      if (!spans.empty() && 3 * v - spans.back().second <= 3 * kGap) {
+        spans.back().second = 3 * v + 3;
+      } else {
+        spans.emplace_back(3 * v, 3 * v + 3);
+      }
+    }
   }
 }
 

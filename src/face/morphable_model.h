@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace posetalk {
@@ -62,6 +63,13 @@ struct MorphableModel {
   // and add expressions each frame with evaluateExpression.
   void evaluateIdentity(const float* identity, float* neutral) const;
   void evaluateExpression(const float* neutral, const float* expression, float* vertices) const;
+
+  // Expression modes are local (a smile moves the mouth corners, not the
+  // ears): each mode's nonzero rows as [begin, end) row spans, so that
+  // evaluateExpression touches only what a mode moves. Built by
+  // buildExpressionSpans(); without it evaluation is dense.
+  std::vector<std::vector<std::pair<int, int>>> expressionSpans;
+  void buildExpressionSpans();
 
   // Throws Error (naming `what`) if sizes disagree or indices are out of range.
   void validate(const std::string& what) const;
