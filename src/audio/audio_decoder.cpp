@@ -15,16 +15,11 @@ extern "C" {
 #include <libswresample/swresample.h>
 }
 
+#include "src/core/av_error.h"
 #include "src/core/error.h"
 
 namespace posetalk {
 namespace {
-
-std::string avError(int code) {
-  char buf[AV_ERROR_MAX_STRING_SIZE] = {};
-  av_strerror(code, buf, sizeof(buf));
-  return buf;
-}
 
 // The checks FFmpeg would answer with a vague message, answered plainly.
 void checkReadableFile(const std::string& path) {

@@ -46,13 +46,7 @@ void writeWav16(const std::string& path, const std::vector<float>& samples, int 
     auto v = static_cast<int32_t>(std::lrint(std::clamp(s, -1.0f, 1.0f) * 32767.0f));
     put16(b, static_cast<uint32_t>(v) & 0xffff);
   }
-  AtomicOutput out(path);
-  FILE* f = std::fopen(out.temp().c_str(), "wb");
-  if (!f) fail("{}: cannot be written", path);
-  size_t wrote = std::fwrite(b.data(), 1, b.size(), f);
-  bool ok = (std::fclose(f) == 0) && wrote == b.size();
-  if (!ok) fail("{}: write failed (disk full?)", path);
-  out.commit();
+  writeFileAtomically(path, std::string(b.begin(), b.end()));
 }
 
 }  // namespace posetalk

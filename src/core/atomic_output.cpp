@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
@@ -95,6 +96,16 @@ void AtomicOutput::commit() {
   committed_ = true;
   unregisterTemp(slot_);
   slot_ = -1;
+}
+
+void writeFileAtomically(const std::string& path, const std::string& bytes) {
+  AtomicOutput out(path);
+  FILE* f = std::fopen(out.temp().c_str(), "wb");
+  if (!f) fail("{}: cannot be written: {}", path, std::strerror(errno));
+  const size_t wrote = std::fwrite(bytes.data(), 1, bytes.size(), f);
+  const bool ok = (std::fclose(f) == 0) && wrote == bytes.size();
+  if (!ok) fail("{}: write failed (disk full?)", path);
+  out.commit();
 }
 
 void installCleanupSignalHandlers() {

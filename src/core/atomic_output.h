@@ -32,6 +32,10 @@ class AtomicOutput {
   bool committed_ = false;
 };
 
+// Writes `bytes` to `path` through an AtomicOutput; throws Error naming the
+// path if the folder is unwritable or the disk fills.
+void writeFileAtomically(const std::string& path, const std::string& bytes);
+
 // Installs SIGINT/SIGTERM/SIGHUP handlers that remove every uncommitted
 // temporary file and then exit with 128+signal. Called once from main().
 void installCleanupSignalHandlers();

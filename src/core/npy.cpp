@@ -30,12 +30,7 @@ void writeNpy(const std::string& path, const float* data, const std::vector<size
   b.append(reinterpret_cast<const char*>(&len), 2);
   b += header;
   b.append(reinterpret_cast<const char*>(data), count * sizeof(float));
-  AtomicOutput out(path);
-  std::ofstream f(out.temp(), std::ios::binary | std::ios::trunc);
-  f.write(b.data(), std::streamsize(b.size()));
-  f.close();
-  if (!f) fail("{}: write failed (disk full?)", path);
-  out.commit();
+  writeFileAtomically(path, b);
 }
 
 NpyArray readNpy(const std::string& path) {

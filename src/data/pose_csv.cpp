@@ -76,12 +76,7 @@ void writePoseCsv(const std::string& path, const std::vector<HeadPose>& poses, d
                   p.tz, p.pitch, p.yaw, p.roll);
     s << row;
   }
-  AtomicOutput out(path);
-  std::ofstream f(out.temp(), std::ios::trunc);
-  f << s.str();
-  f.close();
-  if (!f) fail("{}: write failed", path);
-  out.commit();
+  writeFileAtomically(path, s.str());
 }
 
 }  // namespace posetalk

@@ -74,12 +74,7 @@ void saveModel(const MorphableModel& m, const std::string& path) {
   const uint64_t hash = fnv1a(b.data(), b.size());
   b.append(reinterpret_cast<const char*>(&hash), 8);
 
-  AtomicOutput out(path);
-  std::ofstream f(out.temp(), std::ios::binary | std::ios::trunc);
-  f.write(b.data(), std::streamsize(b.size()));
-  f.close();
-  if (!f) fail("{}: write failed (disk full?)", path);
-  out.commit();
+  writeFileAtomically(path, b);
 }
 
 namespace {

@@ -13,16 +13,11 @@ extern "C" {
 }
 
 #include "src/core/atomic_output.h"
+#include "src/core/av_error.h"
 #include "src/core/error.h"
 
 namespace posetalk {
 namespace {
-
-std::string avError(int code) {
-  char buf[AV_ERROR_MAX_STRING_SIZE] = {};
-  av_strerror(code, buf, sizeof(buf));
-  return buf;
-}
 
 constexpr const char* kPresets[] = {"ultrafast", "superfast", "veryfast", "faster", "fast",
                                     "medium",    "slow",      "slower",   "veryslow", "placebo"};
