@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <utility>
 #include <cmath>
 
 #include "src/audio/audio_decoder.h"
@@ -178,6 +179,84 @@ TEST(AudioDecoder, BadInputsNameTheFile) {
   expectError(dir.path(), "is a folder");
   writeWav16(dir / "silent.wav", {}, 16000, 1);
   expectError(dir / "silent.wav", "no audio samples");
+}
+
+}  // namespace
+}  // namespace posetalk
+
+#include "src/audio/speech_features.h"
+
+namespace posetalk {
+namespace {
+
+// Features of 16 kHz samples through the streaming extractor, pushed in `chunk`s.
+std::vector<SpeechFeatureFrame> featuresOf(const std::vector<float>& pcm, int num, int den, size_t chunk) {
+  SpeechFeatureExtractor x(num, den);
+  std::vector<SpeechFeatureFrame> frames;
+  SpeechFeatureFrame f;
+  for (size_t i = 0; i < pcm.size(); i += chunk) {
+    x.push(pcm.data() + i, std::min(chunk, pcm.size() - i));
+    while (x.next(f)) frames.push_back(f);
+  }
+  x.finish();
+  while (x.next(f)) frames.push_back(f);
+  return frames;
+}
+
+TEST(SpeechFeatures, FrameIIsCentredAtIOverFpsForAnyRate) {
+  // Silence with a 10 ms burst at 1.0 s: the loudest frame is the one at 1.0 s.
+  std::vector<float> pcm(16000 * 2 + 123, 0.0f);
+  for (int k = -80; k < 80; ++k) pcm[size_t(16000 + k)] = (k % 2 ? 0.8f : -0.8f);
+  for (auto [num, den] : {std::pair{30, 1}, {25, 1}, {30000, 1001}, {60, 1}}) {
+    const double fps = double(num) / den;
+    const auto frames = featuresOf(pcm, num, den, 1000);
+    EXPECT_EQ(frames.size(), size_t(std::ceil(double(pcm.size()) / 16000 * fps))) << fps;
+    size_t loudest = 0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      if (frames[i][26] > frames[loudest][26]) loudest = i;
+    }
+    EXPECT_EQ(loudest, size_t(std::lround(1.0 * fps))) << fps;
+  }
+}
+
+TEST(SpeechFeatures, PitchAndVoicing) {
+  std::vector<float> tone(16000), noise(16000);
+  uint32_t state = 12345;
+  for (size_t i = 0; i < tone.size(); ++i) {
+    tone[i] = 0.5f * float(std::sin(2 * M_PI * 200.0 * double(i) / 16000));
+    state = state * 1664525u + 1013904223u;
+    noise[i] = float(int32_t(state) / 2147483648.0) * 0.5f;
+  }
+  const auto t = featuresOf(tone, 30, 1, 4096), n = featuresOf(noise, 30, 1, 4096);
+  const float semitones200 = float(12.0 * std::log2(2.0));
+  for (size_t i = 5; i < 25; ++i) {
+    EXPECT_NEAR(t[i][27], semitones200, 0.2f) << i;  // F0 200 Hz
+    EXPECT_GT(t[i][28], 0.8f);
+    EXPECT_LT(n[i][28], 0.6f);
+  }
+  // Louder is a larger log energy and c0.
+  std::vector<float> quiet(tone);
+  for (float& s : quiet) s *= 0.1f;
+  const auto q = featuresOf(quiet, 30, 1, 4096);
+  EXPECT_NEAR(t[10][26] - q[10][26], 20.0f, 0.1f);  // dB
+  EXPECT_GT(t[10][0], q[10][0]);
+}
+
+TEST(SpeechFeatures, ChunkingDoesNotChangeThem) {
+  std::vector<float> pcm(20000);
+  for (size_t i = 0; i < pcm.size(); ++i) pcm[i] = 0.3f * float(std::sin(0.01 * double(i) * double(i % 97)));
+  const auto a = featuresOf(pcm, 30, 1, 1), b = featuresOf(pcm, 30, 1, 7777);
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i], b[i]) << i;
+}
+
+TEST(SpeechFeatures, PrecomputedFeaturesAreResampled) {
+  NpyArray ramp;  // 50 fps, value = time in seconds
+  ramp.shape = {100, 2};
+  for (size_t i = 0; i < 100; ++i) ramp.data.insert(ramp.data.end(), {float(i) / 50.0f, 1.0f});
+  NpyArray r = resampleFeatures(ramp, 50, 30);
+  ASSERT_EQ(r.rows(), 60u);
+  for (size_t i = 0; i < 59; ++i) EXPECT_NEAR(r.data[2 * i], float(i) / 30.0f, 1e-5) << i;
 }
 
 }  // namespace

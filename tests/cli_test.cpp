@@ -174,7 +174,7 @@ TEST(Cli, EverySubcommandHasHelp) {
 }
 
 TEST(Cli, UnbuiltCommandsSaySoAndFail) {
-  for (std::string cmd : {"features", "dataset synth", "dataset import", "train", "predict", "eval"}) {
+  for (std::string cmd : {"dataset synth", "dataset import", "train", "predict", "eval", "figures"}) {
     test::CommandResult r = test::posetalk(cmd + " --anything");
     EXPECT_NE(r.exitCode, 0) << cmd;
     ASSERT_EQ(r.errLines().size(), 1u) << r.err;
@@ -437,6 +437,31 @@ TEST(Synth, SameBytesForAnyThreadCount) {
     ASSERT_EQ(r.exitCode, 0) << r.err;
   }
   EXPECT_TRUE(test::readFile(dir / "t1.mp4") == test::readFile(dir / "t2.mp4"));
+}
+
+}  // namespace
+}  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+TEST(Features, WritesFramesAtTheVideoRateWithASidecar) {
+  ScratchDir dir;
+  const std::string audio = makeTone(dir, "a.wav", 1.0);
+  test::CommandResult r = test::posetalk("features --audio " + quote(audio) + " --fps 25 -o " + quote(dir / "f.npy"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  NpyArray f = readNpy(dir / "f.npy");
+  ASSERT_EQ(f.shape.size(), 2u);
+  EXPECT_EQ(f.shape[0], 25u);
+  EXPECT_EQ(f.shape[1], 29u);
+  EXPECT_NE(test::readFile(dir / "f.json").find("\"fps\": \"25/1\""), std::string::npos);
+  r = test::posetalk("features --from " + quote(dir / "f.npy") + " --from-fps 25 --fps 50 -o " + quote(dir / "g.npy"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(readNpy(dir / "g.npy").shape[0], 50u);
+  expectCleanFailure(dir, dir / "h.npy", {"features --audio " + quote(dir / "none.wav") + " -o " + quote(dir / "h.npy"),
+                                          "none.wav: no such file"});
+  expectCleanFailure(dir, dir / "h.npy", {"features --from " + quote(audio) + " -o " + quote(dir / "h.npy"),
+                                          "not a NumPy .npy file"});
 }
 
 }  // namespace

@@ -18,8 +18,6 @@ struct Planned {
 };
 
 constexpr Planned kPlanned[] = {
-    {nullptr, "features", "Compute the 29-D per-frame audio features of a speech file as NPY",
-     "audio features, issue 4"},
     {"dataset", "synth", "Build a dataset of synthetic speakers with espeak-ng speech",
      "the dataset, issue 4"},
     {"dataset", "import", "Import a video with OpenFace poses and Deep3DFaceRecon coefficients",

@@ -23,6 +23,7 @@ GlobalOptions& globalOptions();
 void addMuxCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
+void addFeaturesCommand(CLI::App& app);
 // Subcommands of DESIGN.md whose modules are not built yet: they explain what
 // they will do in --help and refuse to run.
 void addPlannedCommands(CLI::App& app);

@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
 
   addSynthCommand(app);
   addRenderCommand(app);
+  addFeaturesCommand(app);
   addMuxCommand(app);
   addPlannedCommands(app);
 
