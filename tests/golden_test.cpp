@@ -67,17 +67,21 @@ struct Verdict {
 
 // OIIO's testsuite rule, as idiff -fail 0.004 -failpercent 0.02 -hardfail 0.012.
 Verdict compareWithGolden(const std::string& name, const std::string& extension, const Framebuffer& fb,
-                          bool writeOnFailure) {
+                          bool writeOnFailure, const std::string& probe = "") {
   const std::string golden = kGoldenDir + "/" + name + extension;
   fs::create_directories(kOutDir);
-  const std::string fresh = kOutDir + "/" + name + extension;
+  // Probes (the sensitivity test) get their own file: tests run in parallel.
+  const std::string fresh = kOutDir + "/" + name + (probe.empty() ? "" : "." + probe) + extension;
   writeFrame(fresh, fb);
   if (std::getenv("POSETALK_UPDATE_GOLDEN")) {
     fs::copy_file(fresh, golden, fs::copy_options::overwrite_existing);
     return {true, "updated"};
   }
   if (!fs::exists(golden)) return {false, golden + " is missing; regenerate with POSETALK_UPDATE_GOLDEN=1"};
+  // Read both into memory now: OIIO's shared image cache would otherwise
+  // serve a file rewritten within the same second from its stale copy.
   OIIO::ImageBuf a(golden), b(fresh);
+  if (!a.read(0, 0, true) || !b.read(0, 0, true)) return {false, "cannot read " + golden + " or " + fresh};
   const auto r = OIIO::ImageBufAlgo::compare(a, b, 0.004f, 0.004f);
   const double pixels = double(a.spec().width) * a.spec().height;
   const bool pass = !r.error && double(r.nfail) <= 0.0002 * pixels && r.maxerror <= 0.012;
@@ -165,11 +169,11 @@ TEST(GoldenIct, AnIctFaceKitHeadMatchesTheReference) {
 TEST(GoldenSensitivity, AChangedLightOrCameraFails) {
   if (std::getenv("POSETALK_UPDATE_GOLDEN")) GTEST_SKIP() << "regenerating";
   GoldenCase light{"neutral_front", ".png", {"lights.directional=[{\"direction\": [0.45, 0.5, 1.0], \"color\": [1.4, 1.18, 1.08], \"shadows\": true, \"angle_deg\": 3}]"}, {}, {}, "", kAovNone};
-  EXPECT_FALSE(compareWithGolden("neutral_front", ".png", renderCase(light), false).pass);
+  EXPECT_FALSE(compareWithGolden("neutral_front", ".png", renderCase(light), false, "light").pass);
   GoldenCase camera{"neutral_front", ".png", {"camera.frame_height_mm=320"}, {}, {}, "", kAovNone};
-  EXPECT_FALSE(compareWithGolden("neutral_front", ".png", renderCase(camera), false).pass);
+  EXPECT_FALSE(compareWithGolden("neutral_front", ".png", renderCase(camera), false, "camera").pass);
   GoldenCase same{"neutral_front", ".png", {}, {}, {}, "", kAovNone};
-  EXPECT_TRUE(compareWithGolden("neutral_front", ".png", renderCase(same), false).pass);
+  EXPECT_TRUE(compareWithGolden("neutral_front", ".png", renderCase(same), false, "same").pass);
 }
 
 }  // namespace
