@@ -77,3 +77,29 @@ TEST(PoseNormalization, CentralizesAndUndoes) {
 
 }  // namespace
 }  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+TEST(Windows, NeverStraddleClips) {
+  const std::vector<ClipRange> clips = {{0, 300}, {300, 560}, {560, 700}};
+  const auto starts = slidingWindowStarts(clips, 256, 5);
+  for (size_t s : starts) {
+    bool inside = false;
+    for (const auto& c : clips) inside = inside || (s >= c.begin && s + 256 <= c.end);
+    EXPECT_TRUE(inside) << s;
+  }
+  // (300-256)/5+1 = 9 windows in the first clip, (260-256)/5+1 = 1 in the second, none in the third.
+  EXPECT_EQ(starts.size(), 10u);
+  const auto w = centredWindow(clips[1], 400);
+  ASSERT_EQ(w.size(), 16u);
+  EXPECT_EQ(w[7], 400u);  // the target is the 8th frame
+  EXPECT_EQ(w[0], 393u);
+  EXPECT_EQ(w[15], 408u);
+  const auto edge = centredWindow(clips[1], 301);
+  EXPECT_EQ(edge[0], 300u);  // clamped at the clip's start, not reaching into clip 0
+  EXPECT_EQ(edge[7], 301u);
+}
+
+}  // namespace
+}  // namespace posetalk

@@ -86,3 +86,27 @@ HeadPose PoseNormalization::denormalize(const std::array<float, 6>& v) const {
 }
 
 }  // namespace posetalk
+
+namespace posetalk {
+
+std::vector<size_t> slidingWindowStarts(const std::vector<ClipRange>& clips, size_t length, size_t stride) {
+  POSETALK_CHECK(length > 0 && stride > 0);
+  std::vector<size_t> starts;
+  for (const ClipRange& c : clips) {
+    for (size_t s = c.begin; s + length <= c.end; s += stride) starts.push_back(s);
+  }
+  return starts;
+}
+
+std::vector<size_t> centredWindow(const ClipRange& clip, size_t target, size_t length) {
+  POSETALK_CHECK(target >= clip.begin && target < clip.end && length > 0);
+  std::vector<size_t> frames;
+  const long first = long(target) - long(length / 2 - 1);  // the target is frame length/2 (the 8th of 16)
+  for (size_t k = 0; k < length; ++k) {
+    const long f = std::clamp(first + long(k), long(clip.begin), long(clip.end) - 1);
+    frames.push_back(size_t(f));
+  }
+  return frames;
+}
+
+}  // namespace posetalk

@@ -38,3 +38,14 @@ std::array<float, 6> toArray(const HeadPose& p);  // (pitch, yaw, roll, tx, ty, 
 HeadPose fromArray(const std::array<float, 6>& v);
 
 }  // namespace posetalk
+
+namespace posetalk {
+
+// Training windows that never straddle a clip: PoseGAN's 256-frame windows
+// with stride 5 (start frames), and PGFace's 16-frame audio windows around a
+// target frame (frames t-7 .. t+8, the target the window's 8th frame),
+// clamped at the clip's ends by repeating the edge frame.
+std::vector<size_t> slidingWindowStarts(const std::vector<ClipRange>& clips, size_t length, size_t stride);
+std::vector<size_t> centredWindow(const ClipRange& clip, size_t target, size_t length = 16);
+
+}  // namespace posetalk
