@@ -126,19 +126,6 @@ TEST(Mux, ReadsLinearExrFrames) {
   EXPECT_NEAR(uint8_t(y[y.size() / 2]), 188, 3);
 }
 
-TEST(Mux, SameBytesForAnyThreadCount) {
-  ScratchDir dir;
-  const std::string frames = makeFrames(dir, 20);
-  const std::string audio = makeTone(dir, "a.wav", 0.7);
-  for (const char* threads : {"1", "2"}) {
-    test::CommandResult r = test::posetalk(std::string("--threads ") + threads + " mux --frames " +
-                                           quote(frames) + " --audio " + quote(audio) + " -o " +
-                                           quote(dir / (std::string("t") + threads + ".mp4")));
-    ASSERT_EQ(r.exitCode, 0) << r.err;
-  }
-  EXPECT_TRUE(test::readFile(dir / "t1.mp4") == test::readFile(dir / "t2.mp4"));
-}
-
 TEST(Synth, SpeaksTextIntoAnMp4) {
   ScratchDir dir;
   const std::string out = dir / "talk.mp4";

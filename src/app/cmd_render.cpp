@@ -53,8 +53,8 @@ uint32_t parseAovs(const std::string& list) {
 
 void addRenderCommand(CLI::App& app) {
   struct Options {
-    std::string scene, motion, coeffs, output, frames, aovs, model;
-    std::vector<std::string> overrides;
+    std::string motion, coeffs, output, frames, aovs;
+    HeadVideoOptions video;
     bool resume = false;
   };
   auto o = std::make_shared<Options>();
@@ -64,15 +64,13 @@ void addRenderCommand(CLI::App& app) {
       "The motion is a pose CSV in OpenFace's columns (pose_Tx..pose_Rz) and, optionally,\n"
       "morphable-model coefficients as NPY [frames, identity + expression]. Frame numbers\n"
       "start at 1, as OpenFace counts them.");
-  cmd->add_option("--scene", o->scene, "A scene file (scenes/*.json); default: the built-in scene");
   cmd->add_option("--motion", o->motion, "A folder with poses.csv (and coeffs.npy), or a pose CSV")->required();
   cmd->add_option("--coeffs", o->coeffs, "Coefficients NPY [frames, identity+expression] (default: motion/coeffs.npy, else zeros)");
   cmd->add_option("-o,--output", o->output, "Output frames, e.g. out/frame.####.png")->required();
   cmd->add_option("--frames", o->frames, "A range of frames to render, e.g. 1-300 (for render farms)");
   cmd->add_flag("--resume", o->resume, "Skip frames whose output file already exists");
   cmd->add_option("--aovs", o->aovs, "Extra passes: z,n,albedo,mask,uv (EXR layers; mask = PNG alpha)");
-  cmd->add_option("-D", o->overrides, "Override a scene key: -D camera.width=256");
-  cmd->add_option("--model", o->model, "A face model (.ptm) instead of the scene's");
+  addSceneOptions(*cmd, o->video);
 
   cmd->callback([o] {
     applyGlobalOptions();
@@ -85,8 +83,7 @@ void addRenderCommand(CLI::App& app) {
       }
     }
     const PoseSequence poses = readPoseCsv(posesPath);
-    HeadVideoOptions video{o->scene, o->overrides, o->model};
-    HeadVideo head(video);
+    HeadVideo head(o->video);
     const MorphableModel& model = head.model();
     const int64_t frames = int64_t(poses.poses.size());
     NpyArray coeffs;

@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <deque>
 #include <filesystem>
 #include <vector>
 
@@ -52,8 +51,8 @@ class TemporarySpeechFile {
 
 void addSynthCommand(CLI::App& app) {
   struct Options {
-    std::string audio, text, output, scene, model;
-    std::vector<std::string> overrides;
+    std::string audio, text, output;
+    HeadVideoOptions video;
     int width = 0, height = 0;
     EncodingOptions encoding;
   };
@@ -71,21 +70,16 @@ void addSynthCommand(CLI::App& app) {
       ->excludes(audio)
       ->check([](const std::string& t) { return t.find_first_not_of(" \t\n") == std::string::npos ? std::string("is empty") : std::string(); });
   cmd->add_option("-o,--output", o->output, "The MP4 to write")->required();
-  cmd->add_option("--scene", o->scene, "A scene file (scenes/*.json); default: the built-in scene");
-  cmd->add_option("-D", o->overrides, "Override a scene key: -D camera.width=256 -D samples=8");
-  cmd->add_option("--model", o->model, "A face model (.ptm) instead of the scene's; 'builtin' for the built-in head");
+  addSceneOptions(*cmd, o->video);
   cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
   addEncodingOptions(*cmd, o->encoding);
 
   cmd->callback([o] {
     applyGlobalOptions();
-    HeadVideoOptions video;
-    video.scene = o->scene;
-    video.overrides = o->overrides;
+    HeadVideoOptions video = o->video;
     if (o->width) video.overrides.push_back("camera.width=" + std::to_string(o->width));
     if (o->height) video.overrides.push_back("camera.height=" + std::to_string(o->height));
-    video.model = o->model;
     HeadVideo head(video);  // a bad scene or model fails here, before any work
     std::unique_ptr<TemporarySpeechFile> speech;
     std::string audioPath = o->audio;

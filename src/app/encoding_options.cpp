@@ -43,11 +43,9 @@ MuxResult runMux(const MuxJob& job) {
 
   // The sound track keeps the file's own rate (and stereo), not the 16 kHz
   // mono the models listen to.
-  AudioDecoder probe(job.audioPath);
-  AudioFormat format = AudioDecoder::mp4FormatFor(probe.info());
-  AudioDecoder audio(job.audioPath, format);
-  settings.audioSampleRate = format.sampleRate;
-  settings.audioChannels = format.channels;
+  AudioDecoder audio(job.audioPath, kMp4SoundTrack);
+  settings.audioSampleRate = audio.outputFormat().sampleRate;
+  settings.audioChannels = audio.outputFormat().channels;
 
   Mp4Writer writer(job.outputPath, settings);
   const double estimate = audio.info().durationSeconds;

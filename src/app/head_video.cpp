@@ -9,6 +9,12 @@
 
 namespace posetalk {
 
+void addSceneOptions(CLI::App& cmd, HeadVideoOptions& o) {
+  cmd.add_option("--scene", o.scene, "A scene file (scenes/*.json); default: the built-in scene");
+  cmd.add_option("-D", o.overrides, "Override a scene key: -D camera.width=256 -D samples=8");
+  cmd.add_option("--model", o.model, "A face model (.ptm) instead of the scene's; 'builtin' for the built-in head");
+}
+
 HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options.scene, options.overrides)) {
   if (!options.model.empty()) scene_.model = options.model;
   model_ = scene_.model == "builtin" ? makeBuiltinHead() : loadModel(scene_.model);

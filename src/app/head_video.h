@@ -2,6 +2,8 @@
 // renderer, turning per-frame motion (pose + coefficients) into RGB frames.
 #pragma once
 
+#include <CLI/CLI.hpp>
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -18,6 +20,9 @@ struct HeadVideoOptions {
   std::vector<std::string> overrides;  // -D key=value
   std::string model;                   // overrides the scene's model if not empty
 };
+
+// --scene, -D and --model on a command (synth, render).
+void addSceneOptions(CLI::App& cmd, HeadVideoOptions& options);
 
 class HeadVideo {
  public:

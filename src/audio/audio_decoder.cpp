@@ -108,9 +108,15 @@ struct AudioDecoder::Impl {
     avformat_close_input(&format);
   }
 
-  size_t pendingFrames() const { return pending.size() / out.channels - pendingPos; }
+  size_t pendingFrames() const { return out.channels ? pending.size() / size_t(out.channels) - pendingPos : 0; }
 
   void initResampler(const AVChannelLayout& inLayout, int inRate, int inFormat) {
+    if (out.sampleRate == 0) {  // kMp4SoundTrack: keep the file's own sound, as the first frame has it
+      AudioInfo first;
+      first.sampleRate = inRate;
+      first.channels = inLayout.nb_channels;
+      out = AudioDecoder::mp4FormatFor(first);
+    }
     swr_free(&swr);
     AVChannelLayout outLayout;
     av_channel_layout_default(&outLayout, out.channels);
@@ -221,8 +227,8 @@ AudioDecoder::AudioDecoder(const std::string& path, AudioFormat output)
   Impl& d = *impl_;
   d.path = path;
   d.out = output;
-  POSETALK_CHECK(output.channels == 1 || output.channels == 2);
-  POSETALK_CHECK(output.sampleRate > 0);
+  const bool forMp4 = output.sampleRate == 0 && output.channels == 0;
+  POSETALK_CHECK(forMp4 || ((output.channels == 1 || output.channels == 2) && output.sampleRate > 0));
   checkReadableFile(path);
 
   int rc = avformat_open_input(&d.format, path.c_str(), nullptr, nullptr);
@@ -262,13 +268,6 @@ AudioDecoder::AudioDecoder(const std::string& path, AudioFormat output)
     d.info.durationSeconds = double(d.format->duration) / AV_TIME_BASE;
   }
   if (d.info.sampleRate <= 0) fail("{}: its audio stream has no sample rate", path);
-  // MP4/MOV store the exact length in the edit list, but FFmpeg only trims the
-  // encoder's priming at the start, not its padding at the end (up to 1023
-  // samples of AAC): end the sound where the file says it ends.
-  if (d.info.container.rfind("mov,mp4", 0) == 0 && st->duration != AV_NOPTS_VALUE &&
-      st->duration > 0) {
-    d.frameLimit = av_rescale_q(st->duration, st->time_base, AVRational{1, output.sampleRate});
-  }
 
   d.packet = av_packet_alloc();
   d.frame = av_frame_alloc();
@@ -285,6 +284,14 @@ AudioDecoder::AudioDecoder(const std::string& path, AudioFormat output)
   // the first frame is decoded: take the rate and channels the resampler saw.
   if (d.swrRate > 0) d.info.sampleRate = d.swrRate;
   if (d.swrLayout.nb_channels > 0) d.info.channels = d.swrLayout.nb_channels;
+  // (after priming: the output rate may come from the first frame)
+  // MP4/MOV store the exact length in the edit list, but FFmpeg only trims the
+  // encoder's priming at the start, not its padding at the end (up to 1023
+  // samples of AAC): end the sound where the file says it ends.
+  if (d.info.container.rfind("mov,mp4", 0) == 0 && st->duration != AV_NOPTS_VALUE &&
+      st->duration > 0) {
+    d.frameLimit = av_rescale_q(st->duration, st->time_base, AVRational{1, d.out.sampleRate});
+  }
 }
 
 AudioDecoder::~AudioDecoder() = default;

@@ -29,6 +29,10 @@ struct AudioFormat {
   int channels = 1;  // 1 (mono downmix) or 2
 };
 
+// Asks the decoder for the sound as an MP4 should keep it: chosen by
+// mp4FormatFor() from the first decoded frame (see outputFormat()).
+constexpr AudioFormat kMp4SoundTrack{0, 0};
+
 // What the file says about itself.
 struct AudioInfo {
   std::string container;  // e.g. "wav", "mov,mp4,m4a,3gp,3g2,mj2"

@@ -78,15 +78,13 @@ FrameMotion LoudnessMotion::frame(int64_t i) {
   m.expression[jaw_] = jawSmoothed_;
   // Blinks: one every 2.5-6 s (from the seed), each 150 ms, closing and opening.
   if (blinkL_ >= 0 && blinkR_ >= 0) {
-    double start = 0.8;
-    for (uint32_t n = 0; start < t + 1.0; ++n) {
-      const double dt = t - start;
-      if (dt >= 0 && dt < 0.15) {
-        const float w = float(std::sin(M_PI * dt / 0.15));
-        m.expression[blinkL_] = m.expression[blinkR_] = w;
-      }
-      start += 2.5 + 3.5 * double(mix(seed_ * 1000003u + n) % 1000) / 1000.0;
+    // Frames come in order: step past blinks that have ended.
+    while (t >= blinkStart_ + 0.15) {
+      blinkStart_ += 2.5 + 3.5 * double(mix(seed_ * 1000003u + blinkIndex_) % 1000) / 1000.0;
+      ++blinkIndex_;
     }
+    const double dt = t - blinkStart_;
+    if (dt >= 0) m.expression[blinkL_] = m.expression[blinkR_] = float(std::sin(M_PI * dt / 0.15));
   }
   return m;
 }

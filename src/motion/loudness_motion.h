@@ -29,6 +29,7 @@ class LoudnessMotion {
   // expression (and uses "eyeBlink_L"/"eyeBlink_R" and "mouthClose" if present).
   LoudnessMotion(const std::string& audioPath, const MorphableModel& model, HeadPose rest,
                  double fps, uint64_t seed);
+  // Frame i; frames are asked for in order (0, 1, 2, ...).
   FrameMotion frame(int64_t i);
 
  private:
@@ -41,6 +42,8 @@ class LoudnessMotion {
   std::deque<float> window_;  // samples [windowStart_, windowStart_ + size)
   int64_t windowStart_ = 0;
   float jawSmoothed_ = 0;
+  double blinkStart_ = 0.8;  // seconds: the current or next blink
+  uint32_t blinkIndex_ = 0;
 };
 
 }  // namespace posetalk
