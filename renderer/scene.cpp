@@ -9,11 +9,13 @@
 #include <set>
 
 #include "src/core/error.h"
+#include "src/core/json_reader.h"
 
 namespace posetalk {
 namespace {
 
 using nlohmann::json;
+using Reader = JsonReader;
 
 // The default scene, documented key by key. Units: millimetres, degrees,
 // linear RGB in [0, 1] (not sRGB).
@@ -40,81 +42,6 @@ const char* kDefaultScene = R"json({
   "backdrop": { "enabled": false, "distance_mm": 1100, "color": [0.3, 0.32, 0.35] },
   "shoulders": { "enabled": true, "color": [0.1, 0.14, 0.2] }
 })json";
-
-// Walks a JSON object recording the dotted path, so errors say which key.
-class Reader {
- public:
-  Reader(const std::string& file, const json& j, std::string prefix = "")
-      : file_(file), j_(j), prefix_(std::move(prefix)) {
-    if (!j_.is_object()) fail("{}: {}: expected an object", file_, prefix_.empty() ? "(top level)" : prefix_);
-  }
-  ~Reader() noexcept(false) {
-    if (std::uncaught_exceptions() > 0) return;
-    for (auto it = j_.begin(); it != j_.end(); ++it) {
-      if (it.key().rfind("//", 0) == 0) continue;  // comments
-      if (!used_.count(it.key())) fail("{}: unknown key {} (a typo?)", file_, key(it.key()));
-    }
-  }
-  bool has(const std::string& k) const { return j_.contains(k); }
-  Reader object(const std::string& k) {
-    used_.insert(k);
-    return Reader(file_, j_.at(k), key(k));
-  }
-  const json& raw(const std::string& k) {
-    used_.insert(k);
-    return j_.at(k);
-  }
-  double number(const std::string& k, double lo, double hi) {
-    used_.insert(k);
-    const json& v = j_.at(k);
-    if (!v.is_number() || v.get<double>() < lo || v.get<double>() > hi) {
-      fail("{}: {}: expected a number from {} to {}, got {}", file_, key(k), lo, hi, v.dump());
-    }
-    return v.get<double>();
-  }
-  int integer(const std::string& k, int lo, int hi) {
-    used_.insert(k);
-    const json& v = j_.at(k);
-    if (!v.is_number_integer() || v.get<long long>() < lo || v.get<long long>() > hi) {
-      fail("{}: {}: expected an integer from {} to {}, got {}", file_, key(k), lo, hi, v.dump());
-    }
-    return v.get<int>();
-  }
-  bool boolean(const std::string& k) {
-    used_.insert(k);
-    const json& v = j_.at(k);
-    if (!v.is_boolean()) fail("{}: {}: expected true or false, got {}", file_, key(k), v.dump());
-    return v.get<bool>();
-  }
-  std::string string(const std::string& k) {
-    used_.insert(k);
-    const json& v = j_.at(k);
-    if (!v.is_string()) fail("{}: {}: expected a string, got {}", file_, key(k), v.dump());
-    return v.get<std::string>();
-  }
-  std::vector<float> numbers(const std::string& k, size_t count) {
-    used_.insert(k);
-    const json& v = j_.at(k);
-    bool ok = v.is_array() && v.size() == count;
-    for (size_t i = 0; ok && i < count; ++i) ok = v[i].is_number();
-    if (!ok) fail("{}: {}: expected an array of {} numbers, got {}", file_, key(k), count, v.dump());
-    std::vector<float> out;
-    for (const auto& x : v) out.push_back(x.get<float>());
-    return out;
-  }
-  Eigen::Vector3f vec3(const std::string& k) {
-    auto v = numbers(k, 3);
-    return {v[0], v[1], v[2]};
-  }
-  std::string key(const std::string& k) const { return prefix_.empty() ? k : prefix_ + "." + k; }
-  const std::string& file() const { return file_; }
-
- private:
-  std::string file_;
-  const json& j_;
-  std::string prefix_;
-  std::set<std::string> used_;
-};
 
 void applyOverride(json& root, const std::string& file, const std::string& assignment) {
   const size_t eq = assignment.find('=');
@@ -209,16 +136,11 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
   const std::string file = path.empty() ? "(default scene)" : path;
   scene.path = path;
   json root;
-  try {
-    if (path.empty()) {
-      root = json::parse(kDefaultScene);
-    } else {
-      if (!std::filesystem::is_regular_file(path)) fail("{}: no such scene file", path);
-      std::ifstream f(path);
-      root = json::parse(f);
-    }
-  } catch (const json::parse_error& e) {
-    fail("{}: not valid JSON ({})", file, e.what());
+  if (path.empty()) {
+    root = json::parse(kDefaultScene);
+  } else {
+    if (!std::filesystem::is_regular_file(path)) fail("{}: no such scene file", path);
+    root = parseJsonFile(path);
   }
   for (const std::string& o : overrides) applyOverride(root, file, o);
 

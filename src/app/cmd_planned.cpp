@@ -18,10 +18,6 @@ struct Planned {
 };
 
 constexpr Planned kPlanned[] = {
-    {"dataset", "synth", "Build a dataset of synthetic speakers with espeak-ng speech",
-     "the dataset, issue 4"},
-    {"dataset", "import", "Import a video with OpenFace poses and Deep3DFaceRecon coefficients",
-     "the dataset, issue 4"},
     {nullptr, "train", "Train PoseGAN, PGFace or vid2vid on a dataset", "learning, issues 5 and 6"},
     {nullptr, "finetune", "Personalize PoseGAN and PGFace to a new speaker from minutes of video",
      "learning, issue 5"},
@@ -60,6 +56,7 @@ void addPlannedCommands(CLI::App& app) {
   CLI::App* dataset = app.add_subcommand("dataset", "Build or import person-specific datasets");
   CLI::App* model = app.add_subcommand("model", "Inspect and import morphable face models");
   addModelCommands(*model);
+  addDatasetCommands(*dataset);
   dataset->require_subcommand(1);
   model->require_subcommand(1);
   for (const Planned& p : kPlanned) {

@@ -27,6 +27,8 @@ void addFeaturesCommand(CLI::App& app);
 // Subcommands of DESIGN.md whose modules are not built yet: they explain what
 // they will do in --help and refuse to run.
 void addPlannedCommands(CLI::App& app);
+// dataset synth, import, check, info (under the "dataset" command).
+void addDatasetCommands(CLI::App& dataset);
 // model info, model import (under the "model" command made by addPlannedCommands).
 void addModelCommands(CLI::App& model);
 // If argv runs a planned command (not --help), the one-line error to print;

@@ -343,4 +343,22 @@ AudioFormat AudioDecoder::mp4FormatFor(const AudioInfo& info) {
   return f;
 }
 
+FrameRate probeVideoFrameRate(const std::string& path) {
+  AVFormatContext* fmt = nullptr;
+  int rc = avformat_open_input(&fmt, path.c_str(), nullptr, nullptr);
+  if (rc < 0) fail("{}: cannot open ({})", path, avError(rc));
+  rc = avformat_find_stream_info(fmt, nullptr);
+  FrameRate out{0, 1};
+  for (unsigned i = 0; rc >= 0 && i < fmt->nb_streams; ++i) {
+    const AVStream* st = fmt->streams[i];
+    if (st->codecpar->codec_type != AVMEDIA_TYPE_VIDEO || (st->disposition & AV_DISPOSITION_ATTACHED_PIC)) continue;
+    AVRational r = st->avg_frame_rate.num > 0 ? st->avg_frame_rate : st->r_frame_rate;
+    if (r.num > 0 && r.den > 0) out = {r.num, r.den};
+    break;
+  }
+  avformat_close_input(&fmt);
+  if (rc < 0) fail("{}: cannot read its streams ({})", path, avError(rc));
+  return out;
+}
+
 }  // namespace posetalk

@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "src/core/frame_rate.h"
+
 namespace posetalk {
 
 // The internal analysis rate of DESIGN.md.
@@ -70,6 +72,11 @@ class AudioDecoder {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The frame rate of a media file's first video stream (its average rate),
+// as a fraction; {0, 1} if it has no video stream. Throws Error naming the
+// file if it cannot be opened.
+FrameRate probeVideoFrameRate(const std::string& path);
 
 // Silences FFmpeg's own logging (default) or lets warnings through (--verbose):
 // posetalk reports problems itself, one line each.

@@ -186,8 +186,11 @@ bool SpeechFeatureExtractor::next(SpeechFeatureFrame& out) {
   return true;
 }
 
-NpyArray speechFeatures(const std::string& audioPath, int fpsNum, int fpsDen) {
-  AudioDecoder audio(audioPath, {kRate, 1});
+namespace {
+
+// Feeds `read` (returns 0 at the end) through the extractor into [T, 29].
+template <typename Read>
+NpyArray extractAll(int fpsNum, int fpsDen, Read read) {
   SpeechFeatureExtractor extractor(fpsNum, fpsDen);
   NpyArray out;
   std::vector<float> chunk(4096);
@@ -195,7 +198,7 @@ NpyArray speechFeatures(const std::string& audioPath, int fpsNum, int fpsDen) {
   auto drain = [&] {
     while (extractor.next(frame)) out.data.insert(out.data.end(), frame.begin(), frame.end());
   };
-  while (size_t n = audio.read(chunk.data(), chunk.size())) {
+  while (size_t n = read(chunk.data(), chunk.size())) {
     extractor.push(chunk.data(), n);
     drain();
   }
@@ -203,6 +206,23 @@ NpyArray speechFeatures(const std::string& audioPath, int fpsNum, int fpsDen) {
   drain();
   out.shape = {out.data.size() / kSpeechFeatureDims, size_t(kSpeechFeatureDims)};
   return out;
+}
+
+}  // namespace
+
+NpyArray speechFeatures(const std::string& audioPath, int fpsNum, int fpsDen) {
+  AudioDecoder audio(audioPath, {kRate, 1});
+  return extractAll(fpsNum, fpsDen, [&](float* to, size_t n) { return audio.read(to, n); });
+}
+
+NpyArray speechFeatures(const std::vector<float>& samples16k, int fpsNum, int fpsDen) {
+  size_t at = 0;
+  return extractAll(fpsNum, fpsDen, [&](float* to, size_t n) {
+    n = std::min(n, samples16k.size() - at);
+    std::copy_n(samples16k.data() + at, n, to);
+    at += n;
+    return n;
+  });
 }
 
 NpyArray resampleFeatures(const NpyArray& in, double fromFps, double toFps) {

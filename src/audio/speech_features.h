@@ -45,6 +45,8 @@ class SpeechFeatureExtractor {
 
 // The features of a whole audio file (any format FFmpeg reads) as [T, 29].
 NpyArray speechFeatures(const std::string& audioPath, int fpsNum, int fpsDen);
+// The same for 16 kHz mono samples in memory.
+NpyArray speechFeatures(const std::vector<float>& samples16k, int fpsNum, int fpsDen);
 
 // Precomputed features [T, D] at `fromFps` (e.g. DeepSpeech's 50 fps) at
 // another rate, linearly interpolated at i / toFps; T' = ceil(T * toFps / fromFps).

@@ -1,5 +1,7 @@
 # core: what every module needs and nothing domain-specific: user-facing errors,
 # output files that appear only when complete, the progress bar.
 find_package(fmt REQUIRED)
-add_library(posetalk_core atomic_output.cpp progress.cpp npy.cpp)
-target_link_libraries(posetalk_core PUBLIC fmt::fmt PRIVATE posetalk_warnings)
+find_package(nlohmann_json REQUIRED)
+add_library(posetalk_core atomic_output.cpp progress.cpp npy.cpp json_reader.cpp)
+target_link_libraries(posetalk_core PUBLIC fmt::fmt nlohmann_json::nlohmann_json Eigen3::Eigen PRIVATE posetalk_warnings)
+target_compile_definitions(posetalk_core PUBLIC POSETALK_VERSION="${PROJECT_VERSION}")

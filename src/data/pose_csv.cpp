@@ -1,5 +1,6 @@
 #include "src/data/pose_csv.h"
 
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <map>
@@ -48,7 +49,9 @@ PoseSequence readPoseCsv(const std::string& path) {
       if (i >= cells.size()) fail("{}:{}: missing the {} value", path, lineNo, name);
       char* end = nullptr;
       const double v = std::strtod(cells[i].c_str(), &end);
-      if (cells[i].empty() || *end != '\0') fail("{}:{}: {} is \"{}\", expected a number", path, lineNo, name, cells[i]);
+      if (cells[i].empty() || *end != '\0' || !std::isfinite(v)) {
+        fail("{}:{}: {} is \"{}\", expected a number", path, lineNo, name, cells[i]);
+      }
       return v;
     };
     HeadPose p;
@@ -61,6 +64,8 @@ PoseSequence readPoseCsv(const std::string& path) {
     seq.poses.push_back(p);
     seq.timestamps.push_back(col.count("timestamp") ? number("timestamp") : 0.0);
     seq.success.push_back(col.count("success") ? number("success") != 0 : true);
+    seq.frames.push_back(col.count("frame") ? long(number("frame")) : long(seq.poses.size()));
+    seq.confidence.push_back(col.count("confidence") ? float(number("confidence")) : 1.0f);
   }
   if (seq.poses.empty()) fail("{}: has a header but no pose rows", path);
   return seq;

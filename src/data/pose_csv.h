@@ -15,10 +15,13 @@ struct PoseSequence {
   std::vector<HeadPose> poses;
   std::vector<double> timestamps;  // seconds
   std::vector<bool> success;       // OpenFace's tracking flag (true when absent)
+  std::vector<long> frames;        // OpenFace's 1-based frame numbers (row numbers when absent)
+  std::vector<float> confidence;   // 0..1 (1 when absent)
 };
 
 // Columns are found by header name (OpenFace pads names with spaces); other
-// columns are ignored. Throws Error naming the file, line and column.
+// columns are ignored. Throws Error naming the file, line and column for a
+// missing column, a cell that is not a finite number, or no rows.
 PoseSequence readPoseCsv(const std::string& path);
 void writePoseCsv(const std::string& path, const std::vector<HeadPose>& poses, double fps);
 

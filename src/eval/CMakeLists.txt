@@ -1,2 +1,8 @@
-# eval: the paper's metrics, classifier, one-class SVM and figures -- issue 5.
-add_library(posetalk_eval INTERFACE)
+# eval: the paper's metrics and checks: the one-class SVM of Table 1 and the
+# speaker-separability check on datasets (libsvm); the learned-model tables
+# come with issue 5.
+find_library(LIBSVM_LIBRARY svm REQUIRED)
+find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
+add_library(posetalk_eval dataset_checks.cpp)
+target_include_directories(posetalk_eval PRIVATE "${LIBSVM_INCLUDE_DIR}")
+target_link_libraries(posetalk_eval PUBLIC posetalk_data PRIVATE "${LIBSVM_LIBRARY}" posetalk_warnings)

@@ -1,95 +1,30 @@
 #include "src/face/bfm_importer.h"
 
-#include <matio.h>
-
 #include <cmath>
 #include <filesystem>
 #include <memory>
 
 #include "src/core/error.h"
+#include "src/face/mat_reader.h"
 
 namespace posetalk {
-namespace {
-
-struct MatFile {
-  mat_t* mat = nullptr;
-  ~MatFile() {
-    if (mat) Mat_Close(mat);
-  }
-};
-struct MatVar {
-  matvar_t* var = nullptr;
-  ~MatVar() {
-    if (var) Mat_VarFree(var);
-  }
-};
-
-// A numeric matrix as doubles, column-major, with its two dimensions.
-struct Matrix {
-  size_t rows = 0, cols = 0;
-  std::vector<double> data;
-  double at(size_t r, size_t c) const { return data[c * rows + r]; }
-};
-
-Matrix readMatrix(mat_t* mat, const std::string& path, const char* name, bool required) {
-  MatVar v;
-  v.var = Mat_VarRead(mat, name);
-  Matrix m;
-  if (!v.var) {
-    if (required) fail("{}: has no variable {} (not Deep3DFaceRecon's BFM_model_front.mat?)", path, name);
-    return m;
-  }
-  if (v.var->rank != 2 || v.var->isComplex || !v.var->data) fail("{}: {} is not a real 2-D matrix", path, name);
-  m.rows = v.var->dims[0];
-  m.cols = v.var->dims[1];
-  const size_t n = m.rows * m.cols;
-  m.data.resize(n);
-  auto copy = [&](auto* p) {
-    for (size_t i = 0; i < n; ++i) m.data[i] = double(p[i]);
-  };
-  switch (v.var->class_type) {
-    case MAT_C_DOUBLE: copy(static_cast<const double*>(v.var->data)); break;
-    case MAT_C_SINGLE: copy(static_cast<const float*>(v.var->data)); break;
-    case MAT_C_INT32: copy(static_cast<const int32_t*>(v.var->data)); break;
-    case MAT_C_UINT32: copy(static_cast<const uint32_t*>(v.var->data)); break;
-    case MAT_C_INT64: copy(static_cast<const int64_t*>(v.var->data)); break;
-    case MAT_C_UINT64: copy(static_cast<const uint64_t*>(v.var->data)); break;
-    case MAT_C_INT16: copy(static_cast<const int16_t*>(v.var->data)); break;
-    case MAT_C_UINT16: copy(static_cast<const uint16_t*>(v.var->data)); break;
-    case MAT_C_UINT8: copy(static_cast<const uint8_t*>(v.var->data)); break;
-    case MAT_C_INT8: copy(static_cast<const int8_t*>(v.var->data)); break;
-    default: fail("{}: {} is not numeric", path, name);
-  }
-  return m;
-}
-
-// A vector stored as [1, n] or [n, 1].
-std::vector<double> readVector(mat_t* mat, const std::string& path, const char* name) {
-  Matrix m = readMatrix(mat, path, name, true);
-  if (m.rows != 1 && m.cols != 1) fail("{}: {} is {}x{}, expected a vector", path, name, m.rows, m.cols);
-  return m.data;
-}
-
-}  // namespace
 
 MorphableModel importBfm(const std::string& matPath) {
-  if (!std::filesystem::is_regular_file(matPath)) fail("{}: no such file", matPath);
-  MatFile file;
-  file.mat = Mat_Open(matPath.c_str(), MAT_ACC_RDONLY);
-  if (!file.mat) fail("{}: not a MATLAB .mat file libmatio can read", matPath);
+  const MatReader file(matPath);
+  const char* kind = "Deep3DFaceRecon's BFM_model_front.mat";
 
-  const std::vector<double> mean = readVector(file.mat, matPath, "meanshape");
+  const std::vector<double> mean = file.vector("meanshape", kind);
   if (mean.empty() || mean.size() % 3 != 0) fail("{}: meanshape has {} values, not 3 per vertex", matPath, mean.size());
   const size_t n3 = mean.size(), nv = n3 / 3;
-  const Matrix id = readMatrix(file.mat, matPath, "idBase", true);
-  const Matrix ex = readMatrix(file.mat, matPath, "exBase", true);
-  const Matrix tri = readMatrix(file.mat, matPath, "tri", true);
+  const MatMatrix id = file.matrix("idBase", true, kind);
+  const MatMatrix ex = file.matrix("exBase", true, kind);
+  const MatMatrix tri = file.matrix("tri", true, kind);
   if (id.rows != n3) fail("{}: idBase has {} rows, meanshape {} values", matPath, id.rows, n3);
   if (ex.rows != n3) fail("{}: exBase has {} rows, meanshape {} values", matPath, ex.rows, n3);
   if (tri.cols != 3) fail("{}: tri is {}x{}, expected [triangles, 3]", matPath, tri.rows, tri.cols);
-  const std::vector<double> tex = readMatrix(file.mat, matPath, "meantex", false).data;
+  const std::vector<double> tex = file.matrix("meantex", false, kind).data;
   if (!tex.empty() && tex.size() != n3) fail("{}: meantex has {} values, meanshape {}", matPath, tex.size(), n3);
-  const Matrix pointBuf = readMatrix(file.mat, matPath, "point_buf", false);
+  const MatMatrix pointBuf = file.matrix("point_buf", false, kind);
 
   MorphableModel m;
   m.mean.resize(Eigen::Index(n3));

@@ -14,12 +14,9 @@
 #include <memory>
 #include <string>
 
-namespace posetalk {
+#include "src/core/frame_rate.h"
 
-struct FrameRate {
-  int num = 30, den = 1;
-  double value() const { return double(num) / den; }
-};
+namespace posetalk {
 
 // "30", "29.97", "30000/1001", "ntsc", ...; throws Error naming `option` if
 // it is not a positive rate of at most 1000 fps.

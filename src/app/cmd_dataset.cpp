@@ -1,0 +1,201 @@
+// posetalk dataset synth | import | check | info: build person-specific
+// datasets (src/data) and check that their speakers are worth learning from
+// (src/eval).
+#include <cstdio>
+#include <filesystem>
+#include <set>
+
+#include "src/app/commands.h"
+#include "src/app/encoding_options.h"
+#include "src/core/error.h"
+#include "src/core/progress.h"
+#include "src/data/dataset.h"
+#include "src/data/synthetic_dataset.h"
+#include "src/data/tracker_import.h"
+#include "src/eval/dataset_checks.h"
+#include "src/face/builtin_head.h"
+#include "src/face/model_file.h"
+#include "src/video/mp4_writer.h"
+
+namespace posetalk {
+namespace {
+
+void say(const std::string& line) {
+  if (!ProgressBar::quiet()) std::fprintf(stderr, "%s\n", line.c_str());
+}
+
+double minutesOf(const DatasetSpeaker& s, double fps) {
+  size_t frames = 0;
+  for (const DatasetClip& c : s.clips) frames += c.frames;
+  return double(frames) / fps / 60.0;
+}
+
+void addSynth(CLI::App& dataset) {
+  struct Options {
+    std::string output, model = "builtin", fps = "30";
+    int speakers = 0;
+    double minutes = 10, clipSeconds = 40;
+    std::vector<std::string> styles;
+    bool noJitter = false, force = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = dataset.add_subcommand(
+      "synth",
+      "Build a dataset of synthetic speakers from nothing but this machine: each reads random\n"
+      "sentences with its own espeak-ng voice; the mouth follows the phonemes, the head follows\n"
+      "the speech in the speaker's style (nods on stressed syllables, pitch with F0, turns at\n"
+      "phrases, rest in pauses), and the 'tracked' poses get tracker jitter that the Gaussian\n"
+      "filter then removes. Built-in speakers: " +
+          [] {
+            std::string names;
+            for (const SpeakerStyle& s : builtinSpeakerStyles()) names += (names.empty() ? "" : ", ") + s.name;
+            return names;
+          }() +
+          " (data/speakers/*.json;\nsee docs/synthetic-speakers.md).");
+  cmd->add_option("-o,--output", o->output, "The dataset folder to create")->required();
+  cmd->add_option("--speakers", o->speakers, "How many built-in speakers, in name order (default 5, or 0 with --style)")
+      ->check(CLI::Range(0, 1000));
+  cmd->add_option("--minutes", o->minutes, "Minutes of speech per speaker")->check(CLI::Range(0.05, 600.0))->capture_default_str();
+  cmd->add_option("--clip-seconds", o->clipSeconds, "Length of each clip (a 'video')")->check(CLI::Range(5.0, 3600.0))->capture_default_str();
+  cmd->add_option("--style", o->styles, "A speaker style JSON to add (repeatable; keys as in data/speakers)");
+  cmd->add_option("--model", o->model, "The morphable model the coefficients drive: builtin or a .ptm file")->capture_default_str();
+  cmd->add_option("--fps", o->fps, "Video frame rate")->capture_default_str();
+  cmd->add_flag("--no-jitter", o->noJitter, "Tracked poses without tracker jitter");
+  cmd->add_flag("--force", o->force, "Replace an existing dataset at -o (only once the new one is complete)");
+  cmd->callback([o] {
+    applyGlobalOptions();
+    const FrameRate fps = parseFrameRate(o->fps);
+    SyntheticDatasetOptions s;
+    const auto& builtin = builtinSpeakerStyles();
+    const int count = o->speakers > 0 ? o->speakers : (o->styles.empty() ? 5 : 0);
+    if (count > int(builtin.size())) {
+      fail("--speakers {}: there are {} built-in speakers; add more with --style FILE", count, builtin.size());
+    }
+    s.speakers.assign(builtin.begin(), builtin.begin() + count);
+    for (const std::string& f : o->styles) s.speakers.push_back(readSpeakerStyle(f));
+    std::set<std::string> names;
+    for (const SpeakerStyle& st : s.speakers) {
+      if (!names.insert(st.name).second) fail("--style: two speakers are called {}", st.name);
+    }
+    s.minutesPerSpeaker = o->minutes;
+    s.clipSeconds = o->clipSeconds;
+    s.jitter = !o->noJitter;
+    s.seed = globalOptions().seed;
+    s.fpsNum = fps.num, s.fpsDen = fps.den;
+    const MorphableModel model = o->model == "builtin" ? makeBuiltinHead() : loadModel(o->model);
+    ProgressBar bar("dataset synth", int64_t(o->minutes * 60 * double(s.speakers.size())), "s of speech", true);
+    const DatasetInfo info = buildSyntheticDataset(o->output, model, o->model, s, o->force,
+                                                   [&](double done, double) { bar.update(int64_t(done)); });
+    bar.finish();
+    size_t clips = 0;
+    double minutes = 0;
+    for (const DatasetSpeaker& sp : info.speakers) clips += sp.clips.size(), minutes += minutesOf(sp, info.fps());
+    say(fmt::format("wrote {}: {} speakers, {} clips, {:.1f} minutes at {} fps", o->output, info.speakers.size(), clips,
+                    minutes, info.fps()));
+  });
+}
+
+void addImport(CLI::App& dataset) {
+  auto o = std::make_shared<TrackerImportOptions>();
+  CLI::App* cmd = dataset.add_subcommand(
+      "import",
+      "Add a video to a dataset (created if missing) from what OpenFace and Deep3DFaceRecon\n"
+      "made of it: poses from OpenFace FeatureExtraction's CSV (frames with success = 0 are\n"
+      "dropped and the clip is cut there, as at frame gaps and pose jumps), coefficients\n"
+      "from Deep3DFaceRecon (a folder of per-frame .mat files with id/exp/tex/angle/gamma/trans,\n"
+      "or of 257-vectors as .npy/.txt, or one [T, 257] .npy), the audio from the video itself.\n"
+      "Nothing is written unless everything checks out.");
+  cmd->add_option("--video", o->video, "The video (its audio track and frame rate are used)")->required();
+  cmd->add_option("--openface", o->openface, "OpenFace FeatureExtraction CSV of the video")->required();
+  cmd->add_option("--coeffs", o->coefficients, "Deep3DFaceRecon coefficients of the video")->required();
+  cmd->add_option("--speaker", o->speaker, "Whose video it is (a dataset folder per speaker)")->required();
+  cmd->add_option("--into", o->dataset, "The dataset folder")->required();
+  cmd->add_option("--max-angle-jump", o->maxAngleJump, "Cut the clip where a rotation jumps more (deg/frame)")->capture_default_str();
+  cmd->add_option("--max-translation-jump", o->maxTranslationJump, "... or a translation (mm/frame)")->capture_default_str();
+  cmd->add_option("--min-frames", o->minFrames, "Drop pieces shorter than this")->check(CLI::Range(1, 1 << 20))->capture_default_str();
+  cmd->add_option("--filter-half-width", o->filterHalfWidth, "Eq. 1's m (frames)")->check(CLI::Range(0, 100))->capture_default_str();
+  cmd->add_option("--filter-sigma", o->filterSigma, "Eq. 1's Gaussian sigma (frames)")->check(CLI::Range(0.1, 100.0))->capture_default_str();
+  cmd->callback([o] {
+    applyGlobalOptions();
+    o->splitSeed = globalOptions().seed;
+    const TrackerImportResult r = importTrackedVideo(*o);
+    say(fmt::format("added {} clip(s) of speaker {} to {} ({} frames kept, {} dropped)", r.clips.size(), o->speaker,
+                    o->dataset, r.framesKept, r.framesDropped));
+  });
+}
+
+void addCheck(CLI::App& dataset) {
+  auto dir = std::make_shared<std::string>();
+  CLI::App* cmd = dataset.add_subcommand(
+      "check",
+      "Check that a dataset's speakers are learnable: (1) the paper's Table 1: a one-class SVM\n"
+      "on the 29x6 correlations between speech features and pose over 256 frames scores true\n"
+      "pairs above pose-shuffled pairs, per speaker; (2) an SVM on pose-motion statistics\n"
+      "names the speaker of held-out windows. Exit 1 if a check fails.");
+  cmd->add_option("--data", *dir, "The dataset folder")->required();
+  cmd->callback([dir] {
+    applyGlobalOptions();
+    const DatasetInfo info = readDataset(*dir);
+    CheckOptions options;
+    options.seed = globalOptions().seed;
+    bool ok = true;
+    std::printf("Audio-pose coupling (Table 1): one-class SVM on 29x6 feature-pose correlations, 256 frames\n\n");
+    std::printf("| speaker | train windows | test windows | true accepted | shuffled accepted | true score | shuffled score | AUC | |\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|\n");
+    for (const CouplingScore& s : checkAudioPoseCoupling(*dir, info, options)) {
+      std::printf("| %s | %zu | %zu | %.2f | %.2f | %.3f | %.3f | %.2f | %s |\n", s.speaker.c_str(), s.trainWindows,
+                  s.testWindows, s.trueAccepted, s.shuffledAccepted, s.trueScore, s.shuffledScore, s.auc,
+                  s.passed() ? "pass" : "FAIL");
+      ok = ok && s.passed();
+    }
+    if (info.speakers.size() >= 2) {
+      const SeparabilityScore sep = checkSpeakerSeparability(*dir, info, options);
+      std::printf("\nSpeakers from pose motion alone (SVM on 256-frame motion statistics, test windows)\n\n");
+      std::printf("| true \\ predicted |");
+      for (const std::string& n : sep.speakers) std::printf(" %s |", n.c_str());
+      std::printf("\n|---|");
+      for (size_t k = 0; k < sep.speakers.size(); ++k) std::printf("---|");
+      std::printf("\n");
+      for (size_t a = 0; a < sep.speakers.size(); ++a) {
+        std::printf("| %s |", sep.speakers[a].c_str());
+        for (int c : sep.confusion[a]) std::printf(" %d |", c);
+        std::printf("\n");
+      }
+      std::printf("\naccuracy %.3f (chance %.3f): %s\n", sep.accuracy, sep.chance, sep.passed() ? "pass" : "FAIL");
+      ok = ok && sep.passed();
+    }
+    std::fflush(stdout);
+    if (!ok) fail("{}: a check failed (see the tables above)", *dir);
+  });
+}
+
+void addInfo(CLI::App& dataset) {
+  auto dir = std::make_shared<std::string>();
+  CLI::App* cmd = dataset.add_subcommand("info", "Print a dataset's speakers, clips, splits and statistics");
+  cmd->add_option("--data", *dir, "The dataset folder")->required();
+  cmd->callback([dir] {
+    const DatasetInfo info = readDataset(*dir);
+    std::printf("%s: format v%d (%s), %g fps, features %s [%d], model %s (%d identity + %d expression)\n", dir->c_str(),
+                info.version, info.createdBy.c_str(), info.fps(), info.featureType.c_str(), info.featureDims,
+                info.model.c_str(), info.identityDims, info.expressionDims);
+    for (const DatasetSpeaker& s : info.speakers) {
+      int counts[3] = {0, 0, 0};
+      for (const DatasetClip& c : s.clips) counts[int(c.split)]++;
+      std::printf("  %-12s %s %3zu clips (%d train, %d validation, %d test), %.1f min; rest pose %.1f %.1f %.1f deg, %.0f %.0f %.0f mm\n",
+                  s.name.c_str(), s.synthetic ? "synthetic" : "real     ", s.clips.size(), counts[0], counts[1],
+                  counts[2], minutesOf(s, info.fps()), s.poses.mean[0] * 180 / M_PI, s.poses.mean[1] * 180 / M_PI,
+                  s.poses.mean[2] * 180 / M_PI, s.poses.mean[3], s.poses.mean[4], s.poses.mean[5]);
+    }
+  });
+}
+
+}  // namespace
+
+void addDatasetCommands(CLI::App& dataset) {
+  addSynth(dataset);
+  addImport(dataset);
+  addCheck(dataset);
+  addInfo(dataset);
+}
+
+}  // namespace posetalk

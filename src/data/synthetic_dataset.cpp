@@ -1,0 +1,159 @@
+#include "src/data/synthetic_dataset.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "src/audio/resample.h"
+#include "src/audio/speech_features.h"
+#include "src/core/error.h"
+#include "src/core/random.h"
+#include "src/data/sentence_generator.h"
+#include "src/data/speech_synthesizer.h"
+#include "src/data/synthetic_motion.h"
+#include "src/data/visemes.h"
+
+namespace posetalk {
+namespace {
+
+NpyArray posesArray(const std::vector<HeadPose>& poses) {
+  NpyArray a;
+  a.shape = {poses.size(), 6};
+  for (const HeadPose& p : poses) {
+    const auto v = toArray(p);
+    a.data.insert(a.data.end(), v.begin(), v.end());
+  }
+  return a;
+}
+
+int expressionIndex(const MorphableModel& model, const char* name) {
+  const auto& n = model.expressionNames;
+  const auto it = std::find(n.begin(), n.end(), name);
+  return it == n.end() ? -1 : int(it - n.begin());
+}
+
+}  // namespace
+
+std::vector<float> syntheticIdentity(const SpeakerStyle& style, int identityDims) {
+  Random random(uint64_t(style.identitySeed), "identity");
+  std::vector<float> id(static_cast<size_t>(identityDims));
+  for (float& x : id) x = float(style.identityScale * std::clamp(random.normal(), -2.5, 2.5));
+  return id;
+}
+
+SyntheticClip synthesizeClip(const SpeakerStyle& style, const MorphableModel& model, double seconds,
+                             const SyntheticDatasetOptions& options, uint64_t clipSeed) {
+  Random random(clipSeed);
+  SpeechVoice voice;
+  voice.name = style.voice;
+  voice.wordsPerMinute = style.wordsPerMinute;
+  voice.pitch = style.pitch;
+  voice.pitchRange = style.pitchRange;
+
+  // Utterances separated by pauses until the clip is long enough. They are
+  // planned in batches sized from the speaking rate, each batch spoken by
+  // one espeak-ng process; what a batch speaks beyond the length is unused.
+  SyntheticClip clip;
+  std::vector<float> audio;
+  std::vector<SpeechEvent> events;
+  int rate = 0;
+  auto spoken = [&] { return rate ? double(audio.size()) / rate : 0.0; };
+  while (spoken() < seconds) {
+    std::vector<std::string> texts;
+    std::vector<double> pauses;
+    double planned = 0;
+    while (planned < 1.2 * (seconds - spoken()) + 2) {
+      std::string text;
+      const int sentences = style.sentencesMin + int(random.below(size_t(style.sentencesMax - style.sentencesMin + 1)));
+      for (int k = 0; k < sentences; ++k) text += (k ? " " : "") + randomSentence(random);
+      pauses.push_back(random.uniform(style.pauseMin, style.pauseMax));
+      // ~6 characters a word, plus espeak-ng's own pauses at punctuation.
+      planned += pauses.back() + double(text.size()) / 6.0 / style.wordsPerMinute * 60.0 * 1.15;
+      texts.push_back(std::move(text));
+    }
+    const std::vector<Speech> batch = synthesizeSpeechBatch(texts, voice);
+    for (size_t k = 0; k < batch.size() && spoken() < seconds; ++k) {
+      rate = batch[k].sampleRate;
+      audio.insert(audio.end(), size_t(pauses[k] * rate), 0.0f);
+      const double offset = spoken();
+      for (SpeechEvent e : batch[k].events) {
+        e.seconds += offset;
+        events.push_back(e);
+      }
+      audio.insert(audio.end(), batch[k].samples.begin(), batch[k].samples.end());
+      clip.transcript += texts[k] + "\n";
+    }
+  }
+  audio.insert(audio.end(), size_t(style.pauseMin * rate), 0.0f);  // end in silence
+  clip.audio16k = resampleMono(audio, rate, 16000);
+  const double end = double(audio.size()) / rate;
+
+  ClipArrays& a = clip.arrays;
+  a.features = speechFeatures(clip.audio16k, options.fpsNum, options.fpsDen);
+  const size_t frames = a.features.rows();
+  const double fps = double(options.fpsNum) / options.fpsDen;
+
+  SyntheticMotion motion = speechDrivenMotion(style, events, a.features, fps, random);
+  const std::vector<HeadPose> tracked = options.jitter ? addTrackerJitter(motion.poses, style, random) : motion.poses;
+  a.posesClean = posesArray(motion.poses);
+  a.posesTracked = posesArray(tracked);
+  a.poses = posesArray(gaussianFilterPoses(tracked, 3, 1.5));
+
+  // Coefficients: the speaker's identity, then visemes + blinks + brows.
+  const auto id = syntheticIdentity(style, model.identityCount());
+  const size_t ne = size_t(model.expressionCount()), width = id.size() + ne;
+  const std::vector<float> mouth =
+      visemeCoefficients(events, end, model.expressionNames, fps, frames, style.articulation);
+  const int blinkL = expressionIndex(model, "eyeBlink_L"), blinkR = expressionIndex(model, "eyeBlink_R");
+  const int brow = expressionIndex(model, "browInnerUp");
+  a.coefficients.shape = {frames, width};
+  a.coefficients.data.resize(frames * width);
+  for (size_t i = 0; i < frames; ++i) {
+    float* row = &a.coefficients.data[i * width];
+    std::copy(id.begin(), id.end(), row);
+    float* e = row + id.size();
+    std::copy_n(&mouth[i * ne], ne, e);
+    for (int k : {blinkL, blinkR}) {
+      if (k >= 0) e[k] = motion.blink[i];
+    }
+    if (brow >= 0) e[brow] = std::min(1.0f, e[brow] + float(style.browOnStress) * motion.nod[i]);
+  }
+  return clip;
+}
+
+DatasetInfo buildSyntheticDataset(const std::string& dir, const MorphableModel& model, const std::string& modelName,
+                                  const SyntheticDatasetOptions& o, bool replace,
+                                  const std::function<void(double, double)>& progress) {
+  if (o.speakers.empty()) fail("dataset synth: no speakers");
+  if (o.minutesPerSpeaker <= 0) fail("--minutes {}: expected a positive number", o.minutesPerSpeaker);
+  DatasetInfo settings;
+  settings.fpsNum = o.fpsNum, settings.fpsDen = o.fpsDen;
+  settings.model = modelName;
+  settings.identityDims = model.identityCount();
+  settings.expressionDims = model.expressionCount();
+  settings.expressionNames = model.expressionNames;
+  settings.splitSeed = o.seed;
+  settings.createdBy = "posetalk " POSETALK_VERSION;
+  DatasetBuilder builder = DatasetBuilder::create(dir, settings, replace);
+
+  const double total = o.minutesPerSpeaker * 60.0;
+  const int clips = std::max(1, int(std::lround(total / o.clipSeconds)));
+  const double totalAll = total * double(o.speakers.size());
+  double done = 0;
+  for (const SpeakerStyle& style : o.speakers) {
+    for (int k = 0; k < clips; ++k) {
+      const std::string name = "clip" + std::string(k < 9 ? "0" : "") + std::to_string(k + 1);
+      const uint64_t seed = mix64(o.seed) ^ hashString(style.name + "/" + name);
+      SyntheticClip c = synthesizeClip(style, model, total / clips, o, seed);
+      std::map<std::string, std::string> source = {{"generator", "posetalk " POSETALK_VERSION " dataset synth"},
+                                                   {"speech", espeakVersion() + ", voice " + style.voice},
+                                                   {"seed", std::to_string(o.seed)},
+                                                   {"tracker_jitter", o.jitter ? "yes" : "no"}};
+      builder.addClip(style.name, name, c.audio16k, c.arrays, source, true, style.json, {{"transcript.txt", c.transcript}});
+      done += total / clips;
+      if (progress) progress(done, totalAll);
+    }
+  }
+  return builder.commit();
+}
+
+}  // namespace posetalk

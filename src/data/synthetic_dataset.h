@@ -1,0 +1,47 @@
+// `posetalk dataset synth`: a dataset of synthetic speakers made from
+// nothing but this machine. Each speaker (a SpeakerStyle) reads random
+// sentences with its espeak-ng voice, in clips ("videos") of about
+// `clipSeconds`; the mouth follows the phoneme events (visemes.h), the head
+// follows the speech in the speaker's style (synthetic_motion.h), tracker
+// jitter is added to give the "tracked" poses, and the Gaussian filter of
+// Eq. 1 gives the poses the models learn from, as for real data.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "src/data/dataset.h"
+#include "src/data/speaker_style.h"
+#include "src/face/morphable_model.h"
+
+namespace posetalk {
+
+struct SyntheticDatasetOptions {
+  std::vector<SpeakerStyle> speakers;
+  double minutesPerSpeaker = 10;
+  double clipSeconds = 40;
+  bool jitter = true;
+  uint64_t seed = 0;
+  int fpsNum = 30, fpsDen = 1;
+};
+
+// One clip of a synthetic speaker, in memory.
+struct SyntheticClip {
+  std::vector<float> audio16k;
+  ClipArrays arrays;
+  std::string transcript;
+};
+SyntheticClip synthesizeClip(const SpeakerStyle& style, const MorphableModel& model, double seconds,
+                             const SyntheticDatasetOptions& options, uint64_t clipSeed);
+
+// The identity coefficients of a synthetic speaker (from its style's seed).
+std::vector<float> syntheticIdentity(const SpeakerStyle& style, int identityDims);
+
+// Builds the dataset at `dir` atomically. `progress(doneSeconds, totalSeconds)`.
+DatasetInfo buildSyntheticDataset(const std::string& dir, const MorphableModel& model, const std::string& modelName,
+                                  const SyntheticDatasetOptions& options, bool replace,
+                                  const std::function<void(double, double)>& progress);
+
+}  // namespace posetalk

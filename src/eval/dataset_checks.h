@@ -1,0 +1,57 @@
+// The two checks a synthetic (or real) speaker must pass to be worth
+// learning from (issue 4; the paper's Table 1 and its speaker-separability
+// premise):
+//
+//  - Audio-pose coupling (Table 1): over 256-frame windows, the 29 x 6
+//    Pearson correlations between speech features and head pose describe
+//    how a person's head follows their speech. A one-class SVM (libsvm,
+//    RBF) fitted on the true (audio, pose) windows of the training clips
+//    must score the test clips' true pairs above pairs whose pose window is
+//    taken from elsewhere in the same speaker's test clips.
+//  - Separability: a multi-class SVM on pose-motion statistics of 256-frame
+//    windows (velocity and acceleration spread, spectral bands, couplings
+//    between axes; the window's mean pose removed) trained on the training
+//    clips must name the speaker of test windows far above chance.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "src/data/dataset.h"
+
+namespace posetalk {
+
+// Pearson correlation of every feature column with every pose column over
+// `frames` rows (29 x 6 = 174 values, feature-major); a constant column
+// correlates 0. The two windows may start at different rows (a shuffled pair).
+std::vector<float> featurePoseCorrelations(const NpyArray& features, size_t featureBegin, const NpyArray& poses,
+                                           size_t poseBegin, size_t frames);
+
+struct CouplingScore {
+  std::string speaker;
+  size_t trainWindows = 0, testWindows = 0;
+  double trueAccepted = 0, shuffledAccepted = 0;  // fraction the SVM calls inliers
+  double trueScore = 0, shuffledScore = 0;        // mean decision value
+  double auc = 0;  // P(a true pair scores above a shuffled pair)
+  bool passed() const { return trueScore > shuffledScore && auc > 0.6; }
+};
+
+struct SeparabilityScore {
+  std::vector<std::string> speakers;
+  std::vector<std::vector<int>> confusion;  // [true][predicted], test windows
+  double accuracy = 0, chance = 0;
+  bool passed() const { return accuracy > std::max(0.5, 2 * chance); }
+};
+
+struct CheckOptions {
+  size_t window = 256;
+  size_t stride = 32;
+  uint64_t seed = 0;
+};
+
+std::vector<CouplingScore> checkAudioPoseCoupling(const std::string& datasetDir, const DatasetInfo& info,
+                                                  const CheckOptions& options = {});
+SeparabilityScore checkSpeakerSeparability(const std::string& datasetDir, const DatasetInfo& info,
+                                           const CheckOptions& options = {});
+
+}  // namespace posetalk
