@@ -99,11 +99,14 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
     }
   }
 
-  // F0 in semitones from the speaker's median, held through unvoiced
-  // stretches inside speech and smoothed over ~80 ms.
+  // F0 in semitones from the speaker's median: a 5-frame median over the
+  // voiced frames (YIN's octave slips), held through unvoiced stretches
+  // inside speech, then two cascaded 100 ms low-passes: a head follows a
+  // pitch contour, not every frame's estimate.
   std::vector<float> voiced;
+  std::vector<float> raw(frames, std::nanf(""));
   for (size_t i = 0; i < frames; ++i) {
-    if (feature(i, kVoicing) > 0.5f && feature(i, kF0) != 0.0f) voiced.push_back(feature(i, kF0));
+    if (feature(i, kVoicing) > 0.5f && feature(i, kF0) != 0.0f) voiced.push_back(raw[i] = feature(i, kF0));
   }
   float median = 0;
   if (!voiced.empty()) {
@@ -112,22 +115,35 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
   }
   std::vector<double> f0(frames, 0.0);
   {
-    double held = 0, smooth = 0;
-    const double hold = std::exp(-dt / 0.15), a = std::exp(-dt / 0.08);
+    double held = 0, s1 = 0, s2 = 0;
+    const double hold = std::exp(-dt / 0.15), a = std::exp(-dt / 0.1);
     for (size_t i = 0; i < frames; ++i) {
-      const bool isVoiced = feature(i, kVoicing) > 0.5f && feature(i, kF0) != 0.0f;
-      held = isVoiced ? std::clamp(double(feature(i, kF0) - median), -8.0, 8.0) : held * hold;
+      if (!std::isnan(raw[i])) {
+        float near[5];
+        int n = 0;
+        for (size_t k = i >= 2 ? i - 2 : 0; k <= i + 2 && k < frames; ++k) {
+          if (!std::isnan(raw[k])) near[n++] = raw[k];
+        }
+        std::nth_element(near, near + n / 2, near + n);
+        held = std::clamp(double(near[n / 2] - median), -8.0, 8.0);
+      } else {
+        held *= hold;
+      }
       if (speaking[i] == 0) held = 0;
-      smooth = a * smooth + (1 - a) * held;
-      f0[i] = smooth;
+      s1 = a * s1 + (1 - a) * held;
+      s2 = a * s2 + (1 - a) * s1;
+      f0[i] = s2;
     }
   }
 
   // Sway: three angles and three translations, each an Ornstein-Uhlenbeck
   // process with the style's time constant and stationary deviation.
   const double ou = std::exp(-dt / st.swayTimeConstant), ouNoise = std::sqrt(1 - ou * ou);
-  double sway[6];
-  for (int k = 0; k < 6; ++k) sway[k] = random.normal() * (k < 3 ? st.swayAngle : st.swayTranslation);
+  // The OU process is rough frame to frame (white-noise driven); a 150 ms
+  // low-pass after it makes it a body's sway rather than tracker noise.
+  double ouState[6], sway[6];
+  const double swaySmooth = std::exp(-dt / 0.15);
+  for (int k = 0; k < 6; ++k) sway[k] = ouState[k] = random.normal() * (k < 3 ? st.swayAngle : st.swayTranslation);
 
   const double rise = std::exp(-dt / 0.15), fall = std::exp(-dt / st.restTimeConstant);
   const double turnOmega = 1.0 / st.turnTimeConstant;
@@ -143,7 +159,10 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
     const double accel = turnOmega * turnOmega * (goal - yaw) - 2 * turnOmega * yawVelocity;
     yawVelocity += accel * dt;
     yaw += yawVelocity * dt;
-    for (int k = 0; k < 6; ++k) sway[k] = ou * sway[k] + ouNoise * random.normal() * (k < 3 ? st.swayAngle : st.swayTranslation);
+    for (int k = 0; k < 6; ++k) {
+      ouState[k] = ou * ouState[k] + ouNoise * random.normal() * (k < 3 ? st.swayAngle : st.swayTranslation);
+      sway[k] = swaySmooth * sway[k] + (1 - swaySmooth) * ouState[k];
+    }
 
     const double A = st.amplitude;
     const double dPitch = A * (talk * (st.speakPitch + st.pitchPerSemitone * f0[i]) + st.nodAmplitude * nod[i]) + sway[0];

@@ -124,6 +124,11 @@ std::vector<float> visemeCoefficients(const std::vector<SpeechEvent>& events, do
       segments.push_back({a, b, &consonantViseme(p)});
     }
   }
+  // The mouth rests before the first phoneme and after the audio ends.
+  if (!segments.empty()) {
+    segments.insert(segments.begin(), {-1e9, segments.front().begin, &kPause});
+    segments.push_back({std::max(end, segments.back().end), 1e9, &kPause});
+  }
   // Which expression columns each control drives.
   std::vector<std::vector<size_t>> columns(kControls);
   for (int c = 0; c < kControls; ++c) {
