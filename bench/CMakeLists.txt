@@ -8,3 +8,8 @@ add_dependencies(bench_mux posetalk)
 add_executable(bench_render bench_render.cpp)
 target_link_libraries(bench_render PRIVATE posetalk_app_support posetalk_face posetalk_renderer posetalk_core
                       posetalk_warnings)
+
+pkg_check_modules(BENCH_FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+add_executable(bench_dataset bench_dataset.cpp)
+target_link_libraries(bench_dataset PRIVATE posetalk_data posetalk_audio posetalk_face posetalk_core PkgConfig::BENCH_FFTW3F
+                      posetalk_warnings)
