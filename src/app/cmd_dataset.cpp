@@ -181,7 +181,7 @@ void addInfo(CLI::App& dataset) {
     for (const DatasetSpeaker& s : info.speakers) {
       int counts[3] = {0, 0, 0};
       for (const DatasetClip& c : s.clips) counts[int(c.split)]++;
-      std::printf("  %-12s %s %3zu clips (%d train, %d validation, %d test), %.1f min; rest pose %.1f %.1f %.1f deg, %.0f %.0f %.0f mm\n",
+      std::printf("  %-12s %s %3zu clips (%d train, %d validation, %d test), %.1f min; mean pose %.1f %.1f %.1f deg, %.0f %.0f %.0f mm\n",
                   s.name.c_str(), s.synthetic ? "synthetic" : "real     ", s.clips.size(), counts[0], counts[1],
                   counts[2], minutesOf(s, info.fps()), s.poses.mean[0] * 180 / M_PI, s.poses.mean[1] * 180 / M_PI,
                   s.poses.mean[2] * 180 / M_PI, s.poses.mean[3], s.poses.mean[4], s.poses.mean[5]);

@@ -72,6 +72,12 @@ SyntheticClip synthesizeClip(const SpeakerStyle& style, const MorphableModel& mo
     }
     const std::vector<Speech> batch = synthesizeSpeechBatch(texts, voice);
     for (size_t k = 0; k < batch.size() && spoken() < seconds; ++k) {
+      // The utterance that ends nearest the length is the clip's last.
+      const double length = pauses[k] + double(batch[k].samples.size()) / batch[k].sampleRate;
+      if (spoken() > 0 && spoken() + 0.5 * length > seconds) {
+        audio.resize(size_t(std::ceil(seconds * rate)), 0.0f);  // the rest of the clip is a pause
+        break;
+      }
       rate = batch[k].sampleRate;
       audio.insert(audio.end(), size_t(pauses[k] * rate), 0.0f);
       const double offset = spoken();
