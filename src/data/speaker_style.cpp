@@ -23,6 +23,7 @@ SpeakerStyle parseSpeakerStyle(const std::string& text, const std::string& file,
   }
   SpeakerStyle s;
   s.json = root.dump();
+  s.file = file;
   JsonReader r(file, root);
   s.name = r.stringOr("name", fallbackName);
   if (r.has("voice")) {

@@ -13,6 +13,7 @@ namespace posetalk {
 struct SpeakerStyle {
   std::string name;
   std::string json;  // the file's text, kept in the dataset's manifest
+  std::string file;  // where it came from, for messages
 
   // Voice (espeak-ng).
   std::string voice = "en-us";  // espeak-ng voice, optionally with a variant: "en-us+f3"

@@ -149,7 +149,12 @@ DatasetInfo buildSyntheticDataset(const std::string& dir, const MorphableModel& 
     for (int k = 0; k < clips; ++k) {
       const std::string name = "clip" + std::string(k < 9 ? "0" : "") + std::to_string(k + 1);
       const uint64_t seed = mix64(o.seed) ^ hashString(style.name + "/" + name);
-      SyntheticClip c = synthesizeClip(style, model, total / clips, o, seed);
+      SyntheticClip c;
+      try {
+        c = synthesizeClip(style, model, total / clips, o, seed);
+      } catch (const Error& e) {
+        fail("{} (speaker {}): {}", style.file, style.name, e.what());
+      }
       std::map<std::string, std::string> source = {{"generator", "posetalk " POSETALK_VERSION " dataset synth"},
                                                    {"speech", espeakVersion() + ", voice " + style.voice},
                                                    {"seed", std::to_string(o.seed)},
