@@ -71,9 +71,16 @@ RTCRay makeRay(const Eigen::Vector3f& org, const Eigen::Vector3f& dir, float tne
 
 }  // namespace
 
+// Ray packet width: 16, one tile row, Embree's native width with AVX-512
+// (it splits packets itself on narrower CPUs).
+constexpr size_t kPacket = 16;
+
 struct Renderer::Impl {
   RenderSettings s;
   RenderMesh mesh;
+  // Per material: below this n.h the Blinn-Phong lobe is under 1e-6 of its
+  // strength, so the (costly) pow is skipped there -- most of a head's pixels.
+  std::vector<float> highlightCutoff;
   std::vector<StaticMesh> props;
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
@@ -153,8 +160,9 @@ struct Renderer::Impl {
     const SurfaceMaterial* material = nullptr;
   };
 
+  static inline const SurfaceMaterial kPropMaterial{};
+
   Surface surfaceAt(const RTCRayHit& rh, const Eigen::Vector3f& dir) const {
-    static const SurfaceMaterial kPropMaterial{};
     Surface sf;
     sf.position = Eigen::Vector3f(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z) + dir * rh.ray.tfar;
     if (rh.hit.geomID == headId) {
@@ -190,16 +198,16 @@ struct Renderer::Impl {
     return Eigen::Map<const Eigen::Vector3f>(&s.backgroundImage[(size_t(by) * size_t(s.backgroundWidth) + size_t(bx)) * 3]);
   }
 
-  // Occlusion tests for a batch of rays, 8 at a time: rays from neighbouring
+  // Occlusion tests for a batch of rays, kPacket at a time: rays from neighbouring
   // pixels towards one light (or hemisphere) are coherent, which packets use.
   void occludedBatch(RTCIntersectContext& ctx, const std::vector<Eigen::Vector3f>& org,
                      const std::vector<Eigen::Vector3f>& dir, float tfar, std::vector<uint8_t>& blocked) {
     const size_t n = org.size();
     blocked.assign(n, 0);
-    for (size_t k = 0; k < n; k += 8) {
-      alignas(32) RTCRay8 r;
-      alignas(32) int valid[8];
-      for (int l = 0; l < 8; ++l) {
+    for (size_t k = 0; k < n; k += kPacket) {
+      alignas(64) RTCRay16 r;
+      alignas(64) int valid[kPacket];
+      for (int l = 0; l < int(kPacket); ++l) {
         const size_t i = k + size_t(l);
         valid[l] = i < n ? -1 : 0;
         const Eigen::Vector3f& o = i < n ? org[i] : org[k];
@@ -213,14 +221,14 @@ struct Renderer::Impl {
         r.id[l] = 0;
         r.flags[l] = 0;
       }
-      rtcOccluded8(valid, scene, &ctx, &r);
-      for (int l = 0; l < 8 && k + size_t(l) < n; ++l) blocked[k + size_t(l)] = r.tfar[l] < 0;
+      rtcOccluded16(valid, scene, &ctx, &r);
+      for (int l = 0; l < int(kPacket) && k + size_t(l) < n; ++l) blocked[k + size_t(l)] = r.tfar[l] < 0;
     }
     tileRays += n;
   }
 
   // Shades one tile as a wavefront: for each sample, all camera rays of the
-  // tile in packets of 8, then each light's shadow rays and the AO rays of
+  // tile in packets of kPacket, then each light's shadow rays and the AO rays of
   // every hit in packets, then the sums. Each pixel's result depends only on
   // its own samples, so tiles can run in any order on any thread.
   void renderTile(int tile, uint32_t frame, Framebuffer& fb, uint32_t aovs) {
@@ -287,10 +295,10 @@ struct Renderer::Impl {
         pixelOffset(keys[size_t(i)], spp, dx, dy);
         dirs[size_t(i)] = cam.direction(float(x) + dx, float(y) + dy).normalized();
       }
-      for (int k = 0; k < n; k += 8) {  // camera rays
-        alignas(32) RTCRayHit8 rh;
-        alignas(32) int valid[8];
-        for (int l = 0; l < 8; ++l) {
+      for (int k = 0; k < n; k += int(kPacket)) {  // camera rays
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[kPacket];
+        for (int l = 0; l < int(kPacket); ++l) {
           const int i = std::min(k + l, n - 1);
           valid[l] = k + l < n ? -1 : 0;
           rh.ray.org_x[l] = rh.ray.org_y[l] = rh.ray.org_z[l] = 0;
@@ -303,8 +311,8 @@ struct Renderer::Impl {
           rh.ray.flags[l] = 0;
           rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
         }
-        rtcIntersect8(valid, scene, &ctx, &rh);
-        for (int l = 0; l < 8 && k + l < n; ++l) {
+        rtcIntersect16(valid, scene, &ctx, &rh);
+        for (int l = 0; l < int(kPacket) && k + l < n; ++l) {
           const size_t i = size_t(k + l);
           hit[i] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
           if (!hit[i]) continue;
@@ -351,12 +359,12 @@ struct Renderer::Impl {
         facing.clear();
         orgs.clear();
         rdirs.clear();
+        const float cosMax = std::cos(light.angularRadiusDegrees * float(M_PI) / 180.0f);
         for (int i : list) {
           if (surf[size_t(i)].normal.dot(toLight) <= 0) continue;
           facing.push_back(i);
           Eigen::Vector3f d = toLight;
           if (light.shadows && light.angularRadiusDegrees > 0) {
-            const float cosMax = std::cos(light.angularRadiusDegrees * float(M_PI) / 180.0f);
             d = sampleCone(toLight, cosMax, sample1D(keys[size_t(i)], 2 + 2 * uint32_t(l)),
                            sample1D(keys[size_t(i)], 3 + 2 * uint32_t(l)));
           }
@@ -375,8 +383,9 @@ struct Renderer::Impl {
           const float nl = sf.normal.dot(toLight);
           const Eigen::Vector3f h = (toLight - dirs[i]).normalized();
           // Energy-normalized Blinn-Phong lobe.
-          const float spec = sf.material->specular * std::pow(std::max(0.0f, sf.normal.dot(h)), sf.material->shininess) *
-                             (sf.material->shininess + 8.0f) / 8.0f;
+          const float nh = sf.normal.dot(h);
+          const bool lobe = sf.material == &kPropMaterial ? nh > 0 : nh > highlightCutoff[size_t(sf.material - mesh.materials.data())];
+          const float spec = lobe ? sf.material->specular * std::pow(nh, sf.material->shininess) * (sf.material->shininess + 8.0f) / 8.0f : 0.0f;
           color[i] += (sf.albedo * nl + Eigen::Vector3f::Constant(spec * nl)).cwiseProduct(light.color);
         }
       }
@@ -418,6 +427,9 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   d.s = settings;
   d.mesh = std::move(head);
   d.props = std::move(props);
+  for (const SurfaceMaterial& m : d.mesh.materials) {
+    d.highlightCutoff.push_back(std::pow(1e-6f * 8.0f / (m.shininess + 8.0f), 1.0f / std::max(1.0f, m.shininess)));
+  }
   const int threads = settings.threads > 0 ? settings.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   d.arena = std::make_unique<tbb::task_arena>(threads);
   const std::string config = "threads=" + std::to_string(threads);
