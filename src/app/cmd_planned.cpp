@@ -18,10 +18,9 @@ struct Planned {
 };
 
 constexpr Planned kPlanned[] = {
-    {nullptr, "train", "Train PoseGAN, PGFace or vid2vid on a dataset", "learning, issues 5 and 6"},
+    {"train", "pgface", "Train PGFace (face shape from audio and pose) on a dataset", "learning, issue 5"},
+    {"train", "vid2vid", "Train the image-to-image generator on a speaker's video", "learning, issue 6"},
     {nullptr, "finetune", "Personalize PoseGAN and PGFace to a new speaker from minutes of video",
-     "learning, issue 5"},
-    {nullptr, "predict", "Write the pose CSV and coefficient NPY for an audio file, no rendering",
      "learning, issue 5"},
     {nullptr, "eval", "Print the paper's evaluation tables on a dataset's test split",
      "evaluation, issue 5"},
@@ -56,12 +55,16 @@ void addPlannedCommands(CLI::App& app) {
   CLI::App* dataset = app.add_subcommand("dataset", "Build or import person-specific datasets");
   CLI::App* model = app.add_subcommand("model", "Inspect and import morphable face models");
   addModelCommands(*model);
+  CLI::App* train = app.add_subcommand("train", "Train the learned models on a dataset");
   addDatasetCommands(*dataset);
+  addTrainCommands(*train);
+  addPredictCommand(app);
   dataset->require_subcommand(1);
+  train->require_subcommand(1);
   model->require_subcommand(1);
   for (const Planned& p : kPlanned) {
     CLI::App* parent = &app;
-    if (p.parent) parent = dataset;
+    if (p.parent) parent = std::string(p.parent) == "train" ? train : dataset;
     CLI::App* cmd = parent->add_subcommand(p.name, std::string(p.what) + "\nNot built yet (" +
                                                        p.issue + ").");
     const std::string issue = p.issue;

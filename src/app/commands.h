@@ -29,6 +29,9 @@ void addFeaturesCommand(CLI::App& app);
 void addPlannedCommands(CLI::App& app);
 // dataset synth, import, check, info (under the "dataset" command).
 void addDatasetCommands(CLI::App& dataset);
+// train posegan (under "train"); predict.
+void addTrainCommands(CLI::App& train);
+void addPredictCommand(CLI::App& app);
 // model info, model import (under the "model" command made by addPlannedCommands).
 void addModelCommands(CLI::App& model);
 // If argv runs a planned command (not --help), the one-line error to print;

@@ -1,5 +1,7 @@
-# motion: head motion and face shape from audio. For now the loudness-driven
-# mean-pose baseline; PoseGAN, PGFace and the other baselines (LibTorch) land
-# with issue 5.
-add_library(posetalk_motion loudness_motion.cpp)
-target_link_libraries(posetalk_motion PUBLIC posetalk_audio posetalk_face PRIVATE posetalk_warnings)
+# motion: head motion and face shape from audio: the loudness-driven
+# mean-pose placeholder and PoseGAN (LibTorch, kept inside posegan.cpp: each
+# translation unit that includes torch costs ~16 s and ~1 GB to compile).
+find_package(Torch REQUIRED)
+add_library(posetalk_motion loudness_motion.cpp posegan.cpp)
+target_link_libraries(posetalk_motion PUBLIC posetalk_audio posetalk_face posetalk_data
+                      PRIVATE ${TORCH_LIBRARIES} posetalk_warnings)

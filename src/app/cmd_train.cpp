@@ -1,0 +1,93 @@
+// posetalk train posegan, posetalk predict: the learned head motion
+// (src/motion/posegan.h) from the command line.
+#include <cstdio>
+#include <filesystem>
+
+#include "src/app/commands.h"
+#include "src/app/encoding_options.h"
+#include "src/audio/speech_features.h"
+#include "src/core/error.h"
+#include "src/core/progress.h"
+#include "src/data/pose_csv.h"
+#include "src/motion/posegan.h"
+
+namespace posetalk {
+
+void addTrainCommands(CLI::App& train) {
+  auto o = std::make_shared<PoseTrainOptions>();
+  auto cnn = std::make_shared<bool>(false);
+  CLI::App* cmd = train.add_subcommand(
+      "posegan",
+      "Train PoseGAN on a dataset's training clips (256-frame windows, stride 5), keeping the\n"
+      "epoch that does best on the validation clips. A checkpoint (<model>.ckpt, with the\n"
+      "optimizers' state) is written every epoch; running the same command again resumes\n"
+      "from it. Deterministic for a given --seed and --threads.");
+  cmd->add_option("--data", o->dataset, "The dataset folder")->required();
+  cmd->add_option("--speaker", o->speakers, "Train on these speakers only (repeatable; default all)");
+  cmd->add_option("-o,--output", o->output, "The model file to write")->required();
+  cmd->add_option("--init", o->init, "Start from this model (fine-tuning) instead of random weights");
+  cmd->add_option("--epochs", o->epochs, "Passes over the training windows")->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--batch", o->batch, "Windows per step")->check(CLI::Range(1, 4096))->capture_default_str();
+  cmd->add_option("--lr", o->learningRate, "Adam's learning rate")->check(CLI::Range(1e-7, 1.0))->capture_default_str();
+  cmd->add_option("--stride", o->stride, "Frames between training windows")->check(CLI::Range(1, 4096))->capture_default_str();
+  cmd->add_option("--width", o->config.width, "Channels of the first level")->check(CLI::Range(4, 1024))->capture_default_str();
+  cmd->add_option("--window", o->config.window, "Frames per window (multiple of 16)")->check(CLI::Range(16, 4096))->capture_default_str();
+  cmd->add_option("--alpha", o->alpha, "Weight of L_pose")->capture_default_str();
+  cmd->add_option("--beta", o->beta, "Weight of L_p-motion")->capture_default_str();
+  cmd->add_option("--lambda", o->lambda, "Weight of L_GAN")->capture_default_str();
+  cmd->add_option("--max-windows", o->maxWindows, "Use at most this many windows an epoch (quick runs; 0 = all)");
+  cmd->add_flag("--no-gan", *cnn, "Train without the GAN loss: the paper's CNN baseline");
+  cmd->callback([o, cnn] {
+    applyGlobalOptions();
+    PoseTrainOptions opts = *o;
+    opts.config.adversarial = !*cnn;
+    opts.seed = globalOptions().seed;
+    opts.threads = globalOptions().threads;
+    ProgressBar bar("train posegan", 0, "steps", true);
+    int firstEpoch = 0;
+    const PoseModelInfo info = trainPoseGan(opts, [&](const PoseTrainProgress& p) {
+      if (firstEpoch == 0) {
+        firstEpoch = p.epoch;
+        if (p.resumed && !ProgressBar::quiet()) std::fprintf(stderr, "resuming at epoch %d from %s.ckpt\n", p.epoch, opts.output.c_str());
+        bar.setTotal(int64_t(p.steps) * (p.epochs - p.epoch + 1));
+      }
+      bar.update(int64_t(p.steps) * (p.epoch - firstEpoch) + int64_t(p.step));
+      if (p.validationLoss >= 0 && !ProgressBar::quiet()) {
+        std::fprintf(stderr, "\repoch %d/%d: G %.4f D %.4f validation %.4f\n", p.epoch, p.epochs, p.generatorLoss,
+                     p.discriminatorLoss, p.validationLoss);
+      }
+    });
+    bar.finish();
+    if (!ProgressBar::quiet()) {
+      std::fprintf(stderr, "wrote %s: best epoch %d of %d, validation loss %.4f\n", opts.output.c_str(), info.bestEpoch,
+                   info.epochs, info.validationLoss);
+    }
+  });
+}
+
+void addPredictCommand(CLI::App& app) {
+  struct Options {
+    std::string audio, model, speaker, output;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "predict",
+      "Head poses for an audio file without rendering: writes DIR/poses.csv (OpenFace's columns,\n"
+      "renderable with `posetalk render --motion DIR`).");
+  cmd->add_option("--audio", o->audio, "Any audio or video file FFmpeg reads")->required();
+  cmd->add_option("--pose-model", o->model, "A pose model from `posetalk train posegan`")->required();
+  cmd->add_option("--speaker", o->speaker, "Whose motion (a speaker the model knows)")->required();
+  cmd->add_option("-o,--output", o->output, "The folder to write")->required();
+  cmd->callback([o] {
+    applyGlobalOptions();
+    const PoseGenerator generator(o->model);
+    const PoseModelInfo& info = generator.info();
+    const NpyArray features = speechFeatures(o->audio, info.fpsNum, info.fpsDen);
+    const std::vector<HeadPose> poses = generator.generate(features, o->speaker);
+    std::filesystem::create_directories(o->output);
+    writePoseCsv((std::filesystem::path(o->output) / "poses.csv").string(), poses, double(info.fpsNum) / info.fpsDen);
+    if (!ProgressBar::quiet()) std::fprintf(stderr, "wrote %s/poses.csv: %zu frames\n", o->output.c_str(), poses.size());
+  });
+}
+
+}  // namespace posetalk

@@ -1,0 +1,466 @@
+#include "src/motion/posegan.h"
+
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "src/core/atomic_output.h"
+#include "src/core/error.h"
+#include "src/core/json_reader.h"
+#include "src/core/random.h"
+#include "src/data/dataset.h"
+
+namespace posetalk {
+namespace {
+
+namespace F = torch::nn::functional;
+namespace fs = std::filesystem;
+constexpr const char* kMagic = "POSETALK-POSE-MODEL";
+
+torch::Tensor lrelu(const torch::Tensor& x) { return F::leaky_relu(x, F::LeakyReLUFuncOptions().negative_slope(0.2)); }
+
+torch::nn::Conv1d conv(int in, int out, int k, int stride = 1) {
+  return torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, k).stride(stride).padding(stride == 2 ? (k - 2) / 2 : k / 2));
+}
+
+// Generator: audio encoder, then a 1D U-Net (4 levels down, 4 up, skips),
+// the initial pose embedded at the input and at the output.
+struct GeneratorImpl : torch::nn::Module {
+  explicit GeneratorImpl(const PoseGanConfig& c) {
+    const int w = c.width;
+    enc1 = register_module("enc1", conv(c.featureDims, w, 5));
+    enc2 = register_module("enc2", conv(w, w, 5));
+    poseIn = register_module("pose_in", torch::nn::Linear(6, w));
+    const int ch[5] = {2 * w, 2 * w, 4 * w, 4 * w, 4 * w};
+    for (int l = 0; l < 4; ++l) {
+      down.push_back(register_module("down" + std::to_string(l), conv(ch[l], ch[l + 1], 4, 2)));
+      up.push_back(register_module("up" + std::to_string(l), conv(ch[l + 1] + ch[l], ch[l], 3)));
+    }
+    poseOut = register_module("pose_out", torch::nn::Linear(6, w));
+    head1 = register_module("head1", conv(2 * w + w, w, 3));
+    head2 = register_module("head2", conv(w, 6, 1));
+  }
+  // audio [B, D, T], initial pose [B, 6] -> poses [B, 6, T]
+  torch::Tensor forward(const torch::Tensor& audio, const torch::Tensor& p0) {
+    const int64_t t = audio.size(2);
+    torch::Tensor x = lrelu(enc2(lrelu(enc1(audio))));
+    x = torch::cat({x, lrelu(poseIn(p0)).unsqueeze(2).expand({-1, -1, t})}, 1);
+    std::vector<torch::Tensor> skips;
+    for (auto& d : down) {
+      skips.push_back(x);
+      x = lrelu(d->forward(x));
+    }
+    for (int l = 3; l >= 0; --l) {
+      x = x.repeat_interleave(2, 2);
+      x = lrelu(up[size_t(l)]->forward(torch::cat({x, skips[size_t(l)]}, 1)));
+    }
+    x = torch::cat({x, lrelu(poseOut(p0)).unsqueeze(2).expand({-1, -1, t})}, 1);
+    // The motion relative to the initial pose, anchored so that the first
+    // frame is the initial pose: L_pose's |p - y^_0| term holds exactly and
+    // chained windows join without a jump.
+    const torch::Tensor motion = head2(lrelu(head1(x)));
+    return p0.unsqueeze(2) + (motion - motion.narrow(2, 0, 1));
+  }
+  torch::nn::Conv1d enc1{nullptr}, enc2{nullptr}, head1{nullptr}, head2{nullptr};
+  torch::nn::Linear poseIn{nullptr}, poseOut{nullptr};
+  std::vector<torch::nn::Conv1d> down, up;
+};
+TORCH_MODULE(Generator);
+
+// Discriminator: strided 1D convolutions over (audio, pose) -> patch scores.
+struct DiscriminatorImpl : torch::nn::Module {
+  explicit DiscriminatorImpl(const PoseGanConfig& c) {
+    const int w = c.width;
+    c1 = register_module("c1", conv(c.featureDims + 6, w, 4, 2));
+    c2 = register_module("c2", conv(w, 2 * w, 4, 2));
+    c3 = register_module("c3", conv(2 * w, 4 * w, 4, 2));
+    c4 = register_module("c4", conv(4 * w, 1, 3));
+  }
+  torch::Tensor forward(const torch::Tensor& audio, const torch::Tensor& poses) {
+    torch::Tensor x = torch::cat({audio, poses}, 1);
+    return c4(lrelu(c3(lrelu(c2(lrelu(c1(x)))))));
+  }
+  torch::nn::Conv1d c1{nullptr}, c2{nullptr}, c3{nullptr}, c4{nullptr};
+};
+TORCH_MODULE(Discriminator);
+
+// The reconstruction terms, per window: alpha L_pose + beta L_p-motion.
+torch::Tensor reconstruction(const torch::Tensor& fake, const torch::Tensor& real, double alpha, double beta) {
+  const torch::Tensor pose = (fake - real).pow(2).mean({1, 2}) +
+                             (fake.select(2, 0) - real.select(2, 0)).pow(2).mean(1);
+  const torch::Tensor dFake = fake.slice(2, 1) - fake.slice(2, 0, -1), dReal = real.slice(2, 1) - real.slice(2, 0, -1);
+  const torch::Tensor motion = (dFake - dReal).pow(2).mean({1, 2});
+  return alpha * pose + beta * motion;
+}
+
+// --- the model file: a magic line, a JSON line, then the torch archive -------
+
+json infoToJson(const PoseModelInfo& m) {
+  json j;
+  j["version"] = kPoseModelVersion;
+  j["kind"] = m.config.adversarial ? "posegan" : "cnn";
+  j["config"] = {{"feature_dims", m.config.featureDims}, {"window", m.config.window}, {"width", m.config.width},
+                 {"adversarial", m.config.adversarial}};
+  j["features"] = {{"type", m.featureType}, {"mean", m.featureMean}, {"std", m.featureStd}};
+  j["fps"] = {m.fpsNum, m.fpsDen};
+  json speakers = json::array();
+  for (const PoseModelSpeaker& s : m.speakers) {
+    speakers.push_back({{"name", s.name}, {"pose_mean", s.poses.mean}, {"pose_std", s.poses.std}});
+  }
+  j["speakers"] = speakers;
+  j["training"] = {{"epochs", m.epochs}, {"best_epoch", m.bestEpoch}, {"validation_loss", m.validationLoss},
+                   {"dataset", m.dataset}};
+  j["created_by"] = m.createdBy;
+  return j;
+}
+
+PoseModelInfo infoFromJson(const json& j, const std::string& file) {
+  JsonReader r(file, j);
+  PoseModelInfo m;
+  const int version = r.integer("version", 1, 1 << 20);
+  if (version > kPoseModelVersion) {
+    fail("{}: pose model version {} is newer than this posetalk reads ({})", file, version, kPoseModelVersion);
+  }
+  r.string("kind");
+  {
+    JsonReader c = r.object("config");
+    m.config.featureDims = c.integer("feature_dims", 1, 100000);
+    m.config.window = c.integer("window", 16, 1 << 16);
+    m.config.width = c.integer("width", 1, 4096);
+    m.config.adversarial = c.boolean("adversarial");
+  }
+  {
+    JsonReader f = r.object("features");
+    m.featureType = f.string("type");
+    m.featureMean = f.numbers("mean", size_t(m.config.featureDims));
+    m.featureStd = f.numbers("std", size_t(m.config.featureDims));
+  }
+  const auto fps = r.numbers("fps", 2);
+  m.fpsNum = int(fps[0]), m.fpsDen = int(fps[1]);
+  const json& speakers = r.raw("speakers");
+  for (size_t i = 0; i < speakers.size(); ++i) {
+    JsonReader s(file, speakers[i], "speakers[" + std::to_string(i) + "]");
+    PoseModelSpeaker sp;
+    sp.name = s.string("name");
+    const auto mean = s.numbers("pose_mean", 6), sd = s.numbers("pose_std", 6);
+    for (size_t k = 0; k < 6; ++k) sp.poses.mean[k] = mean[k], sp.poses.std[k] = sd[k];
+    m.speakers.push_back(sp);
+  }
+  JsonReader t = r.object("training");
+  m.epochs = t.integer("epochs", 0, 1 << 20);
+  m.bestEpoch = t.integer("best_epoch", 0, 1 << 20);
+  m.validationLoss = t.number("validation_loss", 0, 1e30);
+  m.dataset = t.string("dataset");
+  m.createdBy = r.string("created_by");
+  return m;
+}
+
+void saveModelFile(const std::string& path, const PoseModelInfo& info, Generator& g) {
+  torch::serialize::OutputArchive archive;
+  g->save(archive);
+  std::ostringstream weights;
+  archive.save_to(weights);
+  writeFileAtomically(path, std::string(kMagic) + "\n" + infoToJson(info).dump() + "\n" + weights.str());
+}
+
+std::pair<PoseModelInfo, std::string> readModelFile(const std::string& path) {
+  if (!fs::is_regular_file(path)) fail("{}: no such pose model file", path);
+  std::ifstream f(path, std::ios::binary);
+  std::string magic, header;
+  if (!std::getline(f, magic) || magic != kMagic) fail("{}: not a posetalk pose model (no {} header)", path, kMagic);
+  if (!std::getline(f, header)) fail("{}: truncated pose model (no configuration)", path);
+  json j;
+  try {
+    j = json::parse(header);
+  } catch (const json::parse_error&) {
+    fail("{}: damaged pose model (its configuration is not valid JSON)", path);
+  }
+  PoseModelInfo info = infoFromJson(j, path);
+  std::stringstream rest;
+  rest << f.rdbuf();
+  return {info, rest.str()};
+}
+
+void loadWeights(Generator& g, const std::string& bytes, const std::string& path) {
+  try {
+    std::istringstream in(bytes);
+    torch::serialize::InputArchive archive;
+    archive.load_from(in);
+    g->load(archive);
+  } catch (const c10::Error&) {
+    fail("{}: truncated or damaged pose model weights", path);
+  }
+}
+
+// --- training data ------------------------------------------------------------
+
+struct ClipTensors {
+  torch::Tensor audio, poses;  // [D, T], [6, T], normalized
+};
+
+struct WindowRef {
+  size_t clip;
+  int64_t start;
+};
+
+torch::Tensor normalizedFeatures(const NpyArray& f, const std::vector<float>& mean, const std::vector<float>& sd) {
+  const auto t = int64_t(f.rows()), d = int64_t(f.cols());
+  torch::Tensor x = torch::from_blob(const_cast<float*>(f.data.data()), {t, d}, torch::kFloat32).clone();
+  x = (x - torch::tensor(mean).unsqueeze(0)) / torch::tensor(sd).unsqueeze(0);
+  return x.t().contiguous();
+}
+
+torch::Tensor normalizedPoses(const NpyArray& p, const PoseNormalization& n) {
+  std::vector<float> mean(n.mean.begin(), n.mean.end()), sd(n.std.begin(), n.std.end());
+  return normalizedFeatures(p, mean, sd);
+}
+
+struct Batch {
+  torch::Tensor audio, poses;
+};
+
+Batch gather(const std::vector<ClipTensors>& clips, const std::vector<WindowRef>& refs, size_t from, size_t count,
+             int64_t window) {
+  std::vector<torch::Tensor> a, p;
+  for (size_t k = from; k < from + count; ++k) {
+    const ClipTensors& c = clips[refs[k].clip];
+    a.push_back(c.audio.narrow(1, refs[k].start, window));
+    p.push_back(c.poses.narrow(1, refs[k].start, window));
+  }
+  return {torch::stack(a), torch::stack(p)};
+}
+
+}  // namespace
+
+const PoseModelSpeaker* PoseModelInfo::speaker(const std::string& name) const {
+  for (const PoseModelSpeaker& s : speakers) {
+    if (s.name == name) return &s;
+  }
+  return nullptr;
+}
+
+PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(const PoseTrainProgress&)>& progress) {
+  const DatasetInfo data = readDataset(o.dataset);
+  if (o.output.empty()) fail("-o: give the model file to write");
+  PoseModelInfo info;
+  info.config = o.config;
+  info.config.featureDims = data.featureDims;
+  if (info.config.window % 16 != 0) fail("--window {}: must be a multiple of 16", info.config.window);
+  info.featureType = data.featureType;
+  info.fpsNum = data.fpsNum, info.fpsDen = data.fpsDen;
+  info.featureMean = data.features.mean, info.featureStd = data.features.std;
+  info.createdBy = "posetalk " POSETALK_VERSION;
+  info.dataset = fs::absolute(o.dataset).string();
+
+  at::set_num_threads(o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency())));
+  torch::manual_seed(o.seed);
+  Generator g(info.config);
+  Discriminator d(info.config);
+  if (!o.init.empty()) {
+    auto [base, bytes] = readModelFile(o.init);
+    if (base.config.featureDims != info.config.featureDims || base.config.width != info.config.width ||
+        base.config.window != info.config.window || base.featureType != info.featureType) {
+      fail("--init {}: its features ({} [{}]), width {} or window {} differ from this training's", o.init,
+           base.featureType, base.config.featureDims, base.config.width, base.config.window);
+    }
+    loadWeights(g, bytes, o.init);
+    info.featureMean = base.featureMean, info.featureStd = base.featureStd;  // keep the pretrained normalization
+  }
+
+  // Windows of the chosen speakers' training clips (stride `stride`) and
+  // validation clips (stride window/4), poses normalized per speaker.
+  std::vector<std::string> names = o.speakers.empty() ? data.speakerNames() : o.speakers;
+  std::vector<ClipTensors> clips;
+  std::vector<WindowRef> train, validation;
+  const int64_t window = info.config.window;
+  for (const std::string& name : names) {
+    const DatasetSpeaker* s = data.speaker(name);
+    if (!s) fail("--speaker {}: not in dataset {}", name, o.dataset);
+    info.speakers.push_back({s->name, s->poses});
+    for (const DatasetClip& c : s->clips) {
+      if (c.split == Split::Test || int64_t(c.frames) < window) continue;
+      const ClipArrays arrays = readClip(o.dataset, data, *s, c);
+      clips.push_back({normalizedFeatures(arrays.features, info.featureMean, info.featureStd),
+                       normalizedPoses(arrays.poses, s->poses)});
+      const int64_t step = c.split == Split::Train ? o.stride : window / 4;
+      for (int64_t b = 0; b + window <= int64_t(c.frames); b += step) {
+        (c.split == Split::Train ? train : validation).push_back({clips.size() - 1, b});
+      }
+    }
+  }
+  if (train.empty()) fail("{}: no training clip of at least {} frames for the chosen speakers", o.dataset, window);
+  if (validation.empty()) validation = train;  // tiny datasets: validate on the training windows
+
+  torch::optim::Adam optG(g->parameters(), torch::optim::AdamOptions(o.learningRate).betas({0.5, 0.999}));
+  torch::optim::Adam optD(d->parameters(), torch::optim::AdamOptions(o.learningRate).betas({0.5, 0.999}));
+
+  // Resume from the checkpoint if there is one for this output.
+  const std::string checkpoint = o.output + ".ckpt";
+  int firstEpoch = 1;
+  double best = std::numeric_limits<double>::infinity();
+  Generator bestG(info.config);
+  bool resumed = false;
+  if (fs::exists(checkpoint)) {
+    try {
+      torch::serialize::InputArchive a, ga, da, oga, oda, bga;
+      a.load_from(checkpoint);
+      a.read("generator", ga), a.read("discriminator", da), a.read("opt_g", oga), a.read("opt_d", oda), a.read("best", bga);
+      g->load(ga), d->load(da), optG.load(oga), optD.load(oda), bestG->load(bga);
+      torch::Tensor epoch, bestLoss, bestEpoch;
+      a.read("epoch", epoch), a.read("best_loss", bestLoss), a.read("best_epoch", bestEpoch);
+      firstEpoch = int(epoch.item<int64_t>()) + 1;
+      best = bestLoss.item<double>();
+      info.bestEpoch = int(bestEpoch.item<int64_t>());
+      resumed = true;
+    } catch (const c10::Error&) {
+      fail("{}: a damaged checkpoint; remove it to start over", checkpoint);
+    }
+  }
+
+  const size_t perEpoch = o.maxWindows > 0 ? std::min(o.maxWindows, train.size()) : train.size();
+  const size_t steps = (perEpoch + size_t(o.batch) - 1) / size_t(o.batch);
+  PoseTrainProgress report;
+  report.epochs = o.epochs;
+  report.steps = steps;
+  report.resumed = resumed;
+  for (int epoch = firstEpoch; epoch <= o.epochs; ++epoch) {
+    // The order of an epoch depends only on (seed, epoch): a resumed run
+    // sees the same batches as an uninterrupted one.
+    std::vector<WindowRef> order = train;
+    Random random(o.seed, "posegan epoch " + std::to_string(epoch));
+    for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[random.below(i)]);
+    g->train();
+    d->train();
+    report.epoch = epoch;
+    report.validationLoss = -1;
+    for (size_t step = 0; step < steps; ++step) {
+      const size_t from = step * size_t(o.batch), count = std::min(size_t(o.batch), perEpoch - from);
+      const Batch b = gather(clips, order, from, count, window);
+      const torch::Tensor p0 = b.poses.select(2, 0);
+      const torch::Tensor fake = g->forward(b.audio, p0);
+      double lossD = 0;
+      if (info.config.adversarial) {
+        optD.zero_grad();
+        const torch::Tensor dl = 0.5 * ((d->forward(b.audio, b.poses) - 1).pow(2).mean() +
+                                        d->forward(b.audio, fake.detach()).pow(2).mean());
+        dl.backward();
+        optD.step();
+        lossD = dl.item<double>();
+      }
+      optG.zero_grad();
+      torch::Tensor gl = reconstruction(fake, b.poses, o.alpha, o.beta).mean();
+      if (info.config.adversarial) gl = gl + o.lambda * (d->forward(b.audio, fake) - 1).pow(2).mean();
+      gl.backward();
+      optG.step();
+      report.step = step + 1;
+      report.generatorLoss = gl.item<double>();
+      report.discriminatorLoss = lossD;
+      if (progress) progress(report);
+    }
+    // Validation: the reconstruction terms only.
+    g->eval();
+    double sum = 0;
+    {
+      torch::NoGradGuard noGrad;
+      for (size_t from = 0; from < validation.size(); from += size_t(o.batch)) {
+        const size_t count = std::min(size_t(o.batch), validation.size() - from);
+        const Batch b = gather(clips, validation, from, count, window);
+        sum += reconstruction(g->forward(b.audio, b.poses.select(2, 0)), b.poses, o.alpha, o.beta).sum().item<double>();
+      }
+    }
+    report.validationLoss = sum / double(validation.size());
+    if (report.validationLoss < best) {
+      best = report.validationLoss;
+      info.bestEpoch = epoch;
+      torch::NoGradGuard noGrad;
+      const auto src = g->parameters();
+      auto dst = bestG->parameters();
+      for (size_t k = 0; k < src.size(); ++k) dst[k].copy_(src[k]);
+    }
+    if (progress) progress(report);
+    // The checkpoint, atomically: a killed run resumes after this epoch.
+    torch::serialize::OutputArchive a, ga, da, oga, oda, bga;
+    g->save(ga), d->save(da), optG.save(oga), optD.save(oda), bestG->save(bga);
+    a.write("generator", ga), a.write("discriminator", da), a.write("opt_g", oga), a.write("opt_d", oda);
+    a.write("best", bga);
+    a.write("epoch", torch::tensor(int64_t(epoch)));
+    a.write("best_loss", torch::tensor(best, torch::kFloat64));
+    a.write("best_epoch", torch::tensor(int64_t(info.bestEpoch)));
+    std::ostringstream bytes;
+    a.save_to(bytes);
+    writeFileAtomically(checkpoint, bytes.str());
+  }
+  info.epochs = o.epochs;
+  info.validationLoss = best;
+  saveModelFile(o.output, info, bestG);
+  fs::remove(checkpoint);
+  return info;
+}
+
+struct PoseGenerator::Impl {
+  PoseModelInfo info;
+  Generator g{nullptr};
+};
+
+PoseGenerator::PoseGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  auto [info, bytes] = readModelFile(path);
+  impl_->info = info;
+  impl_->g = Generator(info.config);
+  loadWeights(impl_->g, bytes, path);
+  impl_->g->eval();
+}
+
+PoseGenerator::~PoseGenerator() = default;
+const PoseModelInfo& PoseGenerator::info() const { return impl_->info; }
+
+std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const std::string& speaker) const {
+  const PoseModelInfo& m = impl_->info;
+  const PoseModelSpeaker* s = m.speaker(speaker);
+  if (!s) {
+    std::string known;
+    for (const PoseModelSpeaker& k : m.speakers) known += (known.empty() ? "" : ", ") + k.name;
+    fail("--speaker {}: the pose model knows {}", speaker, known);
+  }
+  if (features.cols() != size_t(m.config.featureDims)) {
+    fail("features have {} dimensions, the pose model wants {}", features.cols(), m.config.featureDims);
+  }
+  const int64_t t = int64_t(features.rows()), window = m.config.window;
+  if (t == 0) return {};
+  torch::NoGradGuard noGrad;
+  torch::Tensor audio = normalizedFeatures(features, m.featureMean, m.featureStd);  // [D, T]
+  if (t < window) audio = torch::cat({audio, torch::zeros({audio.size(0), window - t})}, 1);  // pad with the mean
+  const int64_t total = std::max(t, window);
+  torch::Tensor out = torch::zeros({6, total});
+  torch::Tensor p0 = torch::zeros({1, 6});  // the mean pose, normalized
+  // Windows overlap by a quarter: each next one starts from the pose the
+  // previous one generated at its start, and the overlap crossfades from the
+  // old frames to the new, so the joins are as smooth as the windows.
+  const int64_t overlap = window / 4;
+  int64_t done = 0;  // frames generated
+  while (done < total) {
+    const int64_t start = done == 0 ? 0 : std::min(done - overlap, total - window);
+    if (done > 0) p0 = out.select(1, start).unsqueeze(0).clone();
+    const torch::Tensor y = impl_->g->forward(audio.narrow(1, start, window).unsqueeze(0), p0)[0];
+    const int64_t shared = done - start;  // frames both windows generated
+    for (int64_t i = 0; i < shared; ++i) {
+      const float w = float(i + 1) / float(shared + 1);
+      out.select(1, start + i).mul_(1 - w).add_(y.select(1, i), w);
+    }
+    out.narrow(1, done, window - shared).copy_(y.narrow(1, shared, window - shared));
+    done = start + window;
+  }
+  std::vector<HeadPose> poses(static_cast<size_t>(t));
+  const auto acc = out.accessor<float, 2>();
+  for (int64_t i = 0; i < t; ++i) {
+    std::array<float, 6> v;
+    for (int k = 0; k < 6; ++k) v[size_t(k)] = acc[k][i];
+    poses[size_t(i)] = s->poses.denormalize(v);
+  }
+  return poses;
+}
+
+}  // namespace posetalk

@@ -1,0 +1,103 @@
+// PoseGAN (the paper's Sec. 4.1): a person's head-pose sequence from their
+// speech. The generator is a CNN audio encoder over the per-frame speech
+// features followed by a 1D U-Net over T = 256 frames; the window's initial
+// pose is embedded at the input layer and at the U-Net's output, where the
+// generator predicts the motion relative to it, anchored so that the window's
+// first frame is the initial pose (chained windows cannot jump). The discriminator is a 1D
+// CNN over (audio, pose sequence) with patch outputs. Loss:
+//   alpha L_pose + beta L_p-motion + lambda L_GAN   (1, 10, 0.01)
+//   L_pose     = |p - y^_0|^2 + mean_t |y_t - y^_t|^2
+//   L_p-motion = mean_t |(y_t - y_{t-1}) - (y^_t - y^_{t-1})|^2
+// on poses normalized per speaker, L_GAN least-squares (Mao et al. 2017).
+// Without the GAN term the same generator is the paper's "CNN" baseline.
+//
+// Inference of any length chains windows: the first starts from the
+// speaker's mean pose, each next one from the pose the one before generated
+// at its first frame. Windows overlap by a quarter and the overlap
+// crossfades, so the joins move no more than the windows do; the tail is a
+// window ending at the last frame.
+//
+// LibTorch stays inside posegan.cpp (it costs ~16 s per translation unit).
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "src/core/npy.h"
+#include "src/data/pose_preprocessing.h"
+#include "src/face/head_pose.h"
+
+namespace posetalk {
+
+constexpr int kPoseModelVersion = 1;
+
+struct PoseGanConfig {
+  int featureDims = 29;
+  int window = 256;         // frames per window (a multiple of 16)
+  int width = 32;           // channels of the encoder and the U-Net's first level
+  bool adversarial = true;  // false: the "CNN" baseline
+};
+
+struct PoseModelSpeaker {
+  std::string name;
+  PoseNormalization poses;  // the speaker's pose statistics (their mean is the rest pose)
+};
+
+// Everything a pose model file carries besides its weights.
+struct PoseModelInfo {
+  PoseGanConfig config;
+  std::string featureType;
+  int fpsNum = 30, fpsDen = 1;
+  std::vector<float> featureMean, featureStd;
+  std::vector<PoseModelSpeaker> speakers;
+  int epochs = 0;              // trained
+  int bestEpoch = 0;
+  double validationLoss = 0;   // alpha L_pose + beta L_p-motion at the best epoch
+  std::string createdBy, dataset;
+  const PoseModelSpeaker* speaker(const std::string& name) const;
+};
+
+struct PoseTrainOptions {
+  std::string dataset;
+  std::vector<std::string> speakers;  // empty: all of the dataset's
+  std::string output;                 // the model file; "<output>.ckpt" while training
+  std::string init;                   // fine-tune from this model ("" trains from scratch)
+  PoseGanConfig config;
+  int epochs = 50, batch = 64, stride = 5;
+  double learningRate = 1e-4, alpha = 1, beta = 10, lambda = 0.01;
+  uint64_t seed = 0;
+  int threads = 0;
+  size_t maxWindows = 0;  // per epoch, 0 = all (quick runs)
+};
+
+struct PoseTrainProgress {
+  int epoch = 0, epochs = 0;
+  size_t step = 0, steps = 0;  // within the epoch
+  double generatorLoss = 0, discriminatorLoss = 0, validationLoss = -1;
+  bool resumed = false;
+};
+
+// Trains (or resumes from "<output>.ckpt"), keeps the best epoch on the
+// validation clips, writes the model file atomically and removes the
+// checkpoint. Deterministic for a given seed and thread count.
+PoseModelInfo trainPoseGan(const PoseTrainOptions& options, const std::function<void(const PoseTrainProgress&)>& progress);
+
+class PoseGenerator {
+ public:
+  // Throws Error naming the file if it is not a posetalk pose model, is of
+  // a newer version, or is truncated.
+  explicit PoseGenerator(const std::string& modelPath);
+  ~PoseGenerator();
+  const PoseModelInfo& info() const;
+  // Poses for raw features [T, featureDims] at the model's rate, for
+  // `speaker` (one the model knows), starting from their mean pose.
+  std::vector<HeadPose> generate(const NpyArray& features, const std::string& speaker) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace posetalk

@@ -1,0 +1,161 @@
+// src/motion: PoseGAN training (determinism, checkpoints, resuming after a
+// kill), inference of any length without seams, and its model files.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "src/core/error.h"
+#include "src/data/dataset.h"
+#include "src/data/synthetic_dataset.h"
+#include "src/face/builtin_head.h"
+#include "src/motion/posegan.h"
+#include "tests/test_support.h"
+
+namespace posetalk {
+namespace {
+
+namespace fs = std::filesystem;
+using test::quote;
+
+// A small synthetic dataset, made once for the whole suite.
+const std::string& dataset() {
+  static test::ScratchDir dir;
+  static const std::string path = [] {
+    SyntheticDatasetOptions o;
+    for (const SpeakerStyle& s : builtinSpeakerStyles()) {
+      if (s.name == "ada" || s.name == "boris") o.speakers.push_back(s);
+    }
+    o.minutesPerSpeaker = 1.5;
+    o.clipSeconds = 15;
+    const std::string p = dir / "ds";
+    buildSyntheticDataset(p, makeBuiltinHead(), "builtin", o, false, {});
+    return p;
+  }();
+  return path;
+}
+
+PoseTrainOptions tiny(const std::string& output) {
+  PoseTrainOptions o;
+  o.dataset = dataset();
+  o.output = output;
+  o.config.window = 32;
+  o.config.width = 8;
+  o.stride = 8;
+  o.epochs = 3;
+  o.batch = 16;
+  o.learningRate = 1e-3;
+  o.threads = 1;
+  o.seed = 5;
+  return o;
+}
+
+TEST(PoseGan, TrainsDeterministicallyAndKeepsTheBestEpoch) {
+  test::ScratchDir dir;
+  int reports = 0;
+  const PoseModelInfo a = trainPoseGan(tiny(dir / "a.pose"), [&](const PoseTrainProgress&) { ++reports; });
+  EXPECT_GT(reports, 3);
+  EXPECT_TRUE(fs::exists(dir / "a.pose"));
+  EXPECT_FALSE(fs::exists(dir / "a.pose.ckpt"));  // removed when done
+  EXPECT_GE(a.bestEpoch, 1);
+  EXPECT_LE(a.bestEpoch, 3);
+  EXPECT_TRUE(std::isfinite(a.validationLoss));
+  ASSERT_EQ(a.speakers.size(), 2u);
+  trainPoseGan(tiny(dir / "b.pose"), {});
+  EXPECT_EQ(test::readFile(dir / "a.pose"), test::readFile(dir / "b.pose"));
+  PoseTrainOptions other = tiny(dir / "c.pose");
+  other.seed = 6;
+  trainPoseGan(other, {});
+  EXPECT_NE(test::readFile(dir / "a.pose"), test::readFile(dir / "c.pose"));
+}
+
+TEST(PoseGan, GeneratesAnyLengthWithoutSeams) {
+  test::ScratchDir dir;
+  PoseTrainOptions o = tiny(dir / "m.pose");
+  o.epochs = 6;
+  trainPoseGan(o, {});
+  const PoseGenerator g(dir / "m.pose");
+  const DatasetInfo info = readDataset(dataset());
+  const DatasetSpeaker& ada = *info.speaker("ada");
+  NpyArray features;
+  for (const DatasetClip& c : ada.clips) {  // a long input: all of ada's clips back to back
+    const NpyArray f = readClip(dataset(), info, ada, c).features;
+    features.data.insert(features.data.end(), f.data.begin(), f.data.end());
+  }
+  features.data.resize(size_t(1000 + 7) * 29);  // not a multiple of the window
+  features.shape = {1007, 29};
+  const std::vector<HeadPose> poses = g.generate(features, "ada");
+  ASSERT_EQ(poses.size(), 1007u);
+  // Windows of 32 start every 24 frames (a quarter overlaps, crossfaded);
+  // the tail's window ends at the last frame. The motion where windows join
+  // is no larger than the largest inside them.
+  std::vector<bool> join(poses.size(), false);
+  for (size_t s = 24; s < poses.size(); s += 24) {
+    const size_t start = std::min(s, poses.size() - 32);
+    for (size_t i = start; i <= std::min(poses.size() - 1, s + 8); ++i) join[i] = true;
+  }
+  for (int d = 0; d < 6; ++d) {
+    auto v = [&](size_t i) { return double(toArray(poses[i])[size_t(d)] - toArray(poses[i - 1])[size_t(d)]) / ada.poses.std[size_t(d)]; };
+    double inside = 0, seam = 0;
+    for (size_t i = 1; i < poses.size(); ++i) (join[i] ? seam : inside) = std::max(join[i] ? seam : inside, std::abs(v(i)));
+    EXPECT_LE(seam, inside) << "pose dimension " << d;
+    EXPECT_TRUE(std::isfinite(inside));
+  }
+  // The first frame starts at the speaker's mean pose.
+  EXPECT_NEAR(poses[0].yaw, ada.poses.mean[1], 0.5 * ada.poses.std[1]);
+  // Shorter than a window.
+  NpyArray shortFeatures = features;
+  shortFeatures.data.resize(20 * 29);
+  shortFeatures.shape = {20, 29};
+  EXPECT_EQ(g.generate(shortFeatures, "boris").size(), 20u);
+  EXPECT_THROW(g.generate(features, "carol"), Error);
+}
+
+TEST(PoseGan, DamagedModelFilesAreClearErrors) {
+  test::ScratchDir dir;
+  trainPoseGan(tiny(dir / "m.pose"), {});
+  const std::string bytes = test::readFile(dir / "m.pose");
+  std::ofstream(dir / "cut.pose", std::ios::binary) << bytes.substr(0, bytes.size() - 1000);
+  std::ofstream(dir / "text.pose") << "hello\n";
+  auto message = [](const std::string& path) {
+    try {
+      PoseGenerator g(path);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_NE(message(dir / "cut.pose").find("cut.pose: truncated or damaged pose model weights"), std::string::npos)
+      << message(dir / "cut.pose");
+  EXPECT_NE(message(dir / "text.pose").find("not a posetalk pose model"), std::string::npos);
+  EXPECT_NE(message(dir / "none.pose").find("no such pose model file"), std::string::npos);
+}
+
+// A training killed with SIGKILL resumes from its checkpoint and ends with
+// the same model as a run that was never interrupted.
+TEST(PoseGanCli, AKilledTrainingResumes) {
+  test::ScratchDir dir;
+  const std::string args = "train posegan --data " + quote(dataset()) +
+                           " --window 32 --width 8 --stride 4 --batch 8 --epochs 8 --lr 1e-3 --threads 1 --seed 2 ";
+  ASSERT_EQ(test::posetalk(args + "-q -o " + quote(dir / "whole.pose")).exitCode, 0);
+  const std::string model = dir / "killed.pose";
+  test::run("(" + std::string(POSETALK_BIN) + " " + args + "-q -o " + quote(model) + " & echo $! > " + quote(dir / "pid") + ")");
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!fs::exists(model + ".ckpt") && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(fs::exists(model + ".ckpt")) << "no checkpoint appeared";
+  test::run("kill -9 $(cat " + quote(dir / "pid") + ")");
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_FALSE(fs::exists(model)) << "the run finished before it could be killed";
+  const auto resumed = test::posetalk(args + "-o " + quote(model));
+  ASSERT_EQ(resumed.exitCode, 0) << resumed.err;
+  EXPECT_NE(resumed.err.find("resuming at epoch"), std::string::npos) << resumed.err;
+  EXPECT_EQ(test::readFile(model), test::readFile(dir / "whole.pose"));
+}
+
+}  // namespace
+}  // namespace posetalk
