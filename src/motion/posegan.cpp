@@ -1,6 +1,5 @@
 #include "src/motion/posegan.h"
 
-#include <torch/torch.h>
 
 #include <algorithm>
 #include <cmath>
@@ -13,19 +12,15 @@
 #include "src/core/json_reader.h"
 #include "src/core/random.h"
 #include "src/data/dataset.h"
+#include "src/motion/torch_common.h"
 
 namespace posetalk {
 namespace {
 
-namespace F = torch::nn::functional;
 namespace fs = std::filesystem;
+using torchutil::conv;
+using torchutil::lrelu;
 constexpr const char* kMagic = "POSETALK-POSE-MODEL";
-
-torch::Tensor lrelu(const torch::Tensor& x) { return F::leaky_relu(x, F::LeakyReLUFuncOptions().negative_slope(0.2)); }
-
-torch::nn::Conv1d conv(int in, int out, int k, int stride = 1) {
-  return torch::nn::Conv1d(torch::nn::Conv1dOptions(in, out, k).stride(stride).padding(stride == 2 ? (k - 2) / 2 : k / 2));
-}
 
 // Generator: audio encoder, then a 1D U-Net (4 levels down, 4 up, skips),
 // the initial pose embedded at the input and at the output.
@@ -160,40 +155,16 @@ PoseModelInfo infoFromJson(const json& j, const std::string& file) {
 }
 
 void saveModelFile(const std::string& path, const PoseModelInfo& info, Generator& g) {
-  torch::serialize::OutputArchive archive;
-  g->save(archive);
-  std::ostringstream weights;
-  archive.save_to(weights);
-  writeFileAtomically(path, std::string(kMagic) + "\n" + infoToJson(info).dump() + "\n" + weights.str());
+  torchutil::writeModelFile(path, kMagic, infoToJson(info), *g);
 }
 
 std::pair<PoseModelInfo, std::string> readModelFile(const std::string& path) {
-  if (!fs::is_regular_file(path)) fail("{}: no such pose model file", path);
-  std::ifstream f(path, std::ios::binary);
-  std::string magic, header;
-  if (!std::getline(f, magic) || magic != kMagic) fail("{}: not a posetalk pose model (no {} header)", path, kMagic);
-  if (!std::getline(f, header)) fail("{}: truncated pose model (no configuration)", path);
-  json j;
-  try {
-    j = json::parse(header);
-  } catch (const json::parse_error&) {
-    fail("{}: damaged pose model (its configuration is not valid JSON)", path);
-  }
-  PoseModelInfo info = infoFromJson(j, path);
-  std::stringstream rest;
-  rest << f.rdbuf();
-  return {info, rest.str()};
+  auto [j, bytes] = torchutil::readModelFile(path, kMagic, "pose model");
+  return {infoFromJson(j, path), bytes};
 }
 
 void loadWeights(Generator& g, const std::string& bytes, const std::string& path) {
-  try {
-    std::istringstream in(bytes);
-    torch::serialize::InputArchive archive;
-    archive.load_from(in);
-    g->load(archive);
-  } catch (const c10::Error&) {
-    fail("{}: truncated or damaged pose model weights", path);
-  }
+  torchutil::loadWeights(*g, bytes, path, "pose model");
 }
 
 // --- training data ------------------------------------------------------------
@@ -208,15 +179,12 @@ struct WindowRef {
 };
 
 torch::Tensor normalizedFeatures(const NpyArray& f, const std::vector<float>& mean, const std::vector<float>& sd) {
-  const auto t = int64_t(f.rows()), d = int64_t(f.cols());
-  torch::Tensor x = torch::from_blob(const_cast<float*>(f.data.data()), {t, d}, torch::kFloat32).clone();
-  x = (x - torch::tensor(mean).unsqueeze(0)) / torch::tensor(sd).unsqueeze(0);
-  return x.t().contiguous();
+  return torchutil::normalizedColumns(f, mean, sd);
 }
 
 torch::Tensor normalizedPoses(const NpyArray& p, const PoseNormalization& n) {
-  std::vector<float> mean(n.mean.begin(), n.mean.end()), sd(n.std.begin(), n.std.end());
-  return normalizedFeatures(p, mean, sd);
+  return torchutil::normalizedColumns(p, std::vector<float>(n.mean.begin(), n.mean.end()),
+                                      std::vector<float>(n.std.begin(), n.std.end()));
 }
 
 struct Batch {
@@ -256,7 +224,7 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   info.createdBy = "posetalk " POSETALK_VERSION;
   info.dataset = fs::absolute(o.dataset).string();
 
-  at::set_num_threads(o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency())));
+  torchutil::setThreads(o.threads);
   torch::manual_seed(o.seed);
   Generator g(info.config);
   Discriminator d(info.config);
@@ -299,27 +267,13 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   torch::optim::Adam optD(d->parameters(), torch::optim::AdamOptions(o.learningRate).betas({0.5, 0.999}));
 
   // Resume from the checkpoint if there is one for this output.
-  const std::string checkpoint = o.output + ".ckpt";
-  int firstEpoch = 1;
-  double best = std::numeric_limits<double>::infinity();
+  const std::string checkpointPath = o.output + ".ckpt";
   Generator bestG(info.config);
-  bool resumed = false;
-  if (fs::exists(checkpoint)) {
-    try {
-      torch::serialize::InputArchive a, ga, da, oga, oda, bga;
-      a.load_from(checkpoint);
-      a.read("generator", ga), a.read("discriminator", da), a.read("opt_g", oga), a.read("opt_d", oda), a.read("best", bga);
-      g->load(ga), d->load(da), optG.load(oga), optD.load(oda), bestG->load(bga);
-      torch::Tensor epoch, bestLoss, bestEpoch;
-      a.read("epoch", epoch), a.read("best_loss", bestLoss), a.read("best_epoch", bestEpoch);
-      firstEpoch = int(epoch.item<int64_t>()) + 1;
-      best = bestLoss.item<double>();
-      info.bestEpoch = int(bestEpoch.item<int64_t>());
-      resumed = true;
-    } catch (const c10::Error&) {
-      fail("{}: a damaged checkpoint; remove it to start over", checkpoint);
-    }
-  }
+  torchutil::Checkpoint checkpoint;
+  checkpoint.modules = {{"generator", g.ptr().get()}, {"discriminator", d.ptr().get()}, {"best", bestG.ptr().get()}};
+  checkpoint.optimizers = {{"opt_g", &optG}, {"opt_d", &optD}};
+  const bool resumed = checkpoint.load(checkpointPath);
+  const int firstEpoch = checkpoint.epoch + 1;
 
   const size_t perEpoch = o.maxWindows > 0 ? std::min(o.maxWindows, train.size()) : train.size();
   const size_t steps = (perEpoch + size_t(o.batch) - 1) / size_t(o.batch);
@@ -330,9 +284,8 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   for (int epoch = firstEpoch; epoch <= o.epochs; ++epoch) {
     // The order of an epoch depends only on (seed, epoch): a resumed run
     // sees the same batches as an uninterrupted one.
-    std::vector<WindowRef> order = train;
-    Random random(o.seed, "posegan epoch " + std::to_string(epoch));
-    for (size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[random.below(i)]);
+    std::vector<WindowRef> order;
+    for (size_t i : torchutil::epochOrder(train.size(), o.seed, "posegan", epoch)) order.push_back(train[i]);
     g->train();
     d->train();
     report.epoch = epoch;
@@ -373,31 +326,20 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
       }
     }
     report.validationLoss = sum / double(validation.size());
-    if (report.validationLoss < best) {
-      best = report.validationLoss;
-      info.bestEpoch = epoch;
-      torch::NoGradGuard noGrad;
-      const auto src = g->parameters();
-      auto dst = bestG->parameters();
-      for (size_t k = 0; k < src.size(); ++k) dst[k].copy_(src[k]);
+    if (report.validationLoss < checkpoint.bestLoss) {
+      checkpoint.bestLoss = report.validationLoss;
+      checkpoint.bestEpoch = epoch;
+      torchutil::copyParameters(*g, *bestG);
     }
     if (progress) progress(report);
-    // The checkpoint, atomically: a killed run resumes after this epoch.
-    torch::serialize::OutputArchive a, ga, da, oga, oda, bga;
-    g->save(ga), d->save(da), optG.save(oga), optD.save(oda), bestG->save(bga);
-    a.write("generator", ga), a.write("discriminator", da), a.write("opt_g", oga), a.write("opt_d", oda);
-    a.write("best", bga);
-    a.write("epoch", torch::tensor(int64_t(epoch)));
-    a.write("best_loss", torch::tensor(best, torch::kFloat64));
-    a.write("best_epoch", torch::tensor(int64_t(info.bestEpoch)));
-    std::ostringstream bytes;
-    a.save_to(bytes);
-    writeFileAtomically(checkpoint, bytes.str());
+    checkpoint.epoch = epoch;
+    checkpoint.save(checkpointPath);  // atomically: a killed run resumes after this epoch
   }
   info.epochs = o.epochs;
-  info.validationLoss = best;
+  info.bestEpoch = checkpoint.bestEpoch;
+  info.validationLoss = checkpoint.bestLoss;
   saveModelFile(o.output, info, bestG);
-  fs::remove(checkpoint);
+  fs::remove(checkpointPath);
   return info;
 }
 
