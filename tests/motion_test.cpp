@@ -12,6 +12,7 @@
 #include "src/data/dataset.h"
 #include "src/data/synthetic_dataset.h"
 #include "src/face/builtin_head.h"
+#include "src/motion/pgface.h"
 #include "src/motion/posegan.h"
 #include "tests/test_support.h"
 
@@ -56,7 +57,7 @@ PoseTrainOptions tiny(const std::string& output) {
 TEST(PoseGan, TrainsDeterministicallyAndKeepsTheBestEpoch) {
   test::ScratchDir dir;
   int reports = 0;
-  const PoseModelInfo a = trainPoseGan(tiny(dir / "a.pose"), [&](const PoseTrainProgress&) { ++reports; });
+  const PoseModelInfo a = trainPoseGan(tiny(dir / "a.pose"), [&](const TrainProgress&) { ++reports; });
   EXPECT_GT(reports, 3);
   EXPECT_TRUE(fs::exists(dir / "a.pose"));
   EXPECT_FALSE(fs::exists(dir / "a.pose.ckpt"));  // removed when done
@@ -155,6 +156,99 @@ TEST(PoseGanCli, AKilledTrainingResumes) {
   ASSERT_EQ(resumed.exitCode, 0) << resumed.err;
   EXPECT_NE(resumed.err.find("resuming at epoch"), std::string::npos) << resumed.err;
   EXPECT_EQ(test::readFile(model), test::readFile(dir / "whole.pose"));
+}
+
+}  // namespace
+}  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+FaceTrainOptions tinyFace(const std::string& output) {
+  FaceTrainOptions o;
+  o.dataset = dataset();
+  o.output = output;
+  o.config.width = 16;
+  o.epochs = 3;
+  o.batch = 32;
+  o.stride = 3;
+  o.learningRate = 1e-3;
+  o.threads = 1;
+  o.seed = 4;
+  return o;
+}
+
+// The weighted vertex error of coefficients against the truth, frame by frame.
+double vertexError(const NpyArray& predicted, const NpyArray& truth, const Eigen::MatrixXd& gram) {
+  double sum = 0;
+  const size_t k = truth.cols();
+  for (size_t t = 0; t < truth.rows(); ++t) {
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(k));
+    for (size_t d = 0; d < k; ++d) e[Eigen::Index(d)] = double(predicted.data[t * k + d]) - truth.data[t * k + d];
+    sum += e.dot(gram * e);
+  }
+  return sum / double(truth.rows());
+}
+
+TEST(PgFace, LearnsTheFaceFromSpeechAndPoseDeterministically) {
+  test::ScratchDir dir;
+  const FaceModelInfo info = trainPgFace(tinyFace(dir / "a.face"), {});
+  trainPgFace(tinyFace(dir / "b.face"), {});
+  EXPECT_EQ(test::readFile(dir / "a.face"), test::readFile(dir / "b.face"));
+  EXPECT_FALSE(fs::exists(dir / "a.face.ckpt"));
+  ASSERT_EQ(info.speakers.size(), 2u);
+
+  // On a test clip, the trained model's vertices are closer to the truth than
+  // the mean face's (its starting point): it learned from speech and pose.
+  const DatasetInfo data = readDataset(dataset());
+  const DatasetSpeaker& ada = *data.speaker("ada");
+  const DatasetClip* test = nullptr;
+  for (const DatasetClip& c : ada.clips) {
+    if (c.split == Split::Test) test = &c;
+  }
+  ASSERT_NE(test, nullptr);
+  const ClipArrays clip = readClip(dataset(), data, ada, *test);
+  std::vector<HeadPose> poses;
+  for (size_t t = 0; t < clip.poses.rows(); ++t) {
+    std::array<float, 6> v;
+    std::copy_n(&clip.poses.data[t * 6], 6, v.begin());
+    poses.push_back(fromArray(v));
+  }
+  const FaceGenerator face(dir / "a.face");
+  const NpyArray predicted = face.generate(clip.features, poses, "ada");
+  ASSERT_EQ(predicted.rows(), clip.coefficients.rows());
+  const Eigen::MatrixXd gram = shapeLossGram(makeBuiltinHead(), 10);
+  NpyArray mean = clip.coefficients;
+  const size_t k = mean.cols();
+  std::vector<double> avg(k, 0.0);
+  for (size_t t = 0; t < mean.rows(); ++t) {
+    for (size_t d = 0; d < k; ++d) avg[d] += mean.data[t * k + d] / double(mean.rows());
+  }
+  for (size_t t = 0; t < mean.rows(); ++t) {
+    for (size_t d = 0; d < k; ++d) mean.data[t * k + d] = float(avg[d]);
+  }
+  // Even this clip's own mean face (which a model cannot know) is beaten.
+  EXPECT_LT(vertexError(predicted, clip.coefficients, gram), vertexError(mean, clip.coefficients, gram));
+  EXPECT_THROW(face.generate(clip.features, std::vector<HeadPose>(3), "ada"), Error);
+}
+
+TEST(PgFace, TheGramMatrixGivesTheWeightedVertexError) {
+  const MorphableModel m = makeBuiltinHead();
+  const Eigen::MatrixXd g = shapeLossGram(m, 10);
+  Eigen::VectorXf id = Eigen::VectorXf::Zero(m.identityCount()), ex = Eigen::VectorXf::Zero(m.expressionCount());
+  ex[0] = 0.7f, id[3] = 0.4f;
+  const Eigen::VectorXf a = m.evaluate(Eigen::VectorXf::Zero(m.identityCount()), Eigen::VectorXf::Zero(m.expressionCount()));
+  const Eigen::VectorXf b = m.evaluate(id, ex);
+  std::vector<double> w(size_t(m.vertexCount()), 1.0);
+  for (uint32_t v : m.regions.at("lower_face")) w[v] = 10;
+  double direct = 0, total = 0;
+  for (int v = 0; v < m.vertexCount(); ++v) {
+    direct += w[size_t(v)] * double((b.segment<3>(3 * v) - a.segment<3>(3 * v)).squaredNorm());
+    total += w[size_t(v)];
+  }
+  Eigen::VectorXd c(m.identityCount() + m.expressionCount());
+  c << id.cast<double>(), ex.cast<double>();
+  EXPECT_NEAR(c.dot(g * c), direct / total, 1e-4 * direct / total);
 }
 
 }  // namespace

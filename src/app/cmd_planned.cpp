@@ -18,7 +18,6 @@ struct Planned {
 };
 
 constexpr Planned kPlanned[] = {
-    {"train", "pgface", "Train PGFace (face shape from audio and pose) on a dataset", "learning, issue 5"},
     {"train", "vid2vid", "Train the image-to-image generator on a speaker's video", "learning, issue 6"},
     {nullptr, "finetune", "Personalize PoseGAN and PGFace to a new speaker from minutes of video",
      "learning, issue 5"},

@@ -9,11 +9,73 @@
 #include "src/core/error.h"
 #include "src/core/progress.h"
 #include "src/data/pose_csv.h"
+#include "src/core/npy.h"
+#include "src/motion/pgface.h"
 #include "src/motion/posegan.h"
 
 namespace posetalk {
+namespace {
+
+// One progress bar over all remaining steps, and a line per epoch.
+std::function<void(const TrainProgress&)> reporter(ProgressBar& bar, const std::string& output) {
+  auto firstEpoch = std::make_shared<int>(0);
+  return [&bar, output, firstEpoch](const TrainProgress& p) {
+    if (*firstEpoch == 0) {
+      *firstEpoch = p.epoch;
+      if (p.resumed && !ProgressBar::quiet()) std::fprintf(stderr, "resuming at epoch %d from %s.ckpt\n", p.epoch, output.c_str());
+      bar.setTotal(int64_t(p.steps) * (p.epochs - p.epoch + 1));
+    }
+    bar.update(int64_t(p.steps) * (p.epoch - *firstEpoch) + int64_t(p.step));
+    if (p.validationLoss >= 0 && !ProgressBar::quiet()) {
+      const std::string d = p.discriminatorLoss > 0 ? fmt::format(" (D {:.4f})", p.discriminatorLoss) : "";
+      std::fprintf(stderr, "\repoch %d/%d: train %.4f%s validation %.4f\n", p.epoch, p.epochs, p.generatorLoss, d.c_str(),
+                   p.validationLoss);
+    }
+  };
+}
+
+void addPgFace(CLI::App& train) {
+  auto o = std::make_shared<FaceTrainOptions>();
+  CLI::App* cmd = train.add_subcommand(
+      "pgface",
+      "Train PGFace on a dataset: the face's identity + expression coefficients of a frame from\n"
+      "the 16 frames of speech around it and the head's pose, with the paper's loss on the\n"
+      "model's vertices (lower face x10, plus the frame-to-frame change x10). Checkpoints and\n"
+      "resuming as for posegan.");
+  cmd->add_option("--data", o->dataset, "The dataset folder")->required();
+  cmd->add_option("--speaker", o->speakers, "Train on these speakers only (repeatable; default all)");
+  cmd->add_option("-o,--output", o->output, "The model file to write")->required();
+  cmd->add_option("--init", o->init, "Start from this model (fine-tuning)");
+  cmd->add_option("--model", o->model, "The morphable model of the coefficients (default: the dataset's)");
+  cmd->add_option("--epochs", o->epochs, "Passes over the training frames")->check(CLI::Range(1, 100000))->capture_default_str();
+  cmd->add_option("--batch", o->batch, "Frame pairs per step")->check(CLI::Range(1, 65536))->capture_default_str();
+  cmd->add_option("--lr", o->learningRate, "Adam's learning rate")->check(CLI::Range(1e-7, 1.0))->capture_default_str();
+  cmd->add_option("--stride", o->stride, "Frames between training samples")->check(CLI::Range(1, 4096))->capture_default_str();
+  cmd->add_option("--width", o->config.width, "Channels of the first layer")->check(CLI::Range(4, 1024))->capture_default_str();
+  cmd->add_option("--mu1", o->mu1, "Weight of L_shape")->capture_default_str();
+  cmd->add_option("--mu2", o->mu2, "Weight of L_s-motion")->capture_default_str();
+  cmd->add_option("--lower-face-weight", o->lowerFaceWeight, "Weight of the lower face's vertices")->capture_default_str();
+  cmd->add_option("--max-samples", o->maxSamples, "Use at most this many frames an epoch (quick runs; 0 = all)");
+  cmd->add_flag("--fixed-identity", o->config.fixedIdentity, "Predict the expression only (the paper's baseline, as VOCA)");
+  cmd->callback([o] {
+    applyGlobalOptions();
+    FaceTrainOptions opts = *o;
+    opts.seed = globalOptions().seed;
+    opts.threads = globalOptions().threads;
+    ProgressBar bar("train pgface", 0, "steps", true);
+    const FaceModelInfo info = trainPgFace(opts, reporter(bar, opts.output));
+    bar.finish();
+    if (!ProgressBar::quiet()) {
+      std::fprintf(stderr, "wrote %s: best epoch %d of %d, validation loss %.4f mm^2\n", opts.output.c_str(),
+                   info.bestEpoch, info.epochs, info.validationLoss);
+    }
+  });
+}
+
+}  // namespace
 
 void addTrainCommands(CLI::App& train) {
+  addPgFace(train);
   auto o = std::make_shared<PoseTrainOptions>();
   auto cnn = std::make_shared<bool>(false);
   CLI::App* cmd = train.add_subcommand(
@@ -44,19 +106,7 @@ void addTrainCommands(CLI::App& train) {
     opts.seed = globalOptions().seed;
     opts.threads = globalOptions().threads;
     ProgressBar bar("train posegan", 0, "steps", true);
-    int firstEpoch = 0;
-    const PoseModelInfo info = trainPoseGan(opts, [&](const PoseTrainProgress& p) {
-      if (firstEpoch == 0) {
-        firstEpoch = p.epoch;
-        if (p.resumed && !ProgressBar::quiet()) std::fprintf(stderr, "resuming at epoch %d from %s.ckpt\n", p.epoch, opts.output.c_str());
-        bar.setTotal(int64_t(p.steps) * (p.epochs - p.epoch + 1));
-      }
-      bar.update(int64_t(p.steps) * (p.epoch - firstEpoch) + int64_t(p.step));
-      if (p.validationLoss >= 0 && !ProgressBar::quiet()) {
-        std::fprintf(stderr, "\repoch %d/%d: G %.4f D %.4f validation %.4f\n", p.epoch, p.epochs, p.generatorLoss,
-                     p.discriminatorLoss, p.validationLoss);
-      }
-    });
+    const PoseModelInfo info = trainPoseGan(opts, reporter(bar, opts.output));
     bar.finish();
     if (!ProgressBar::quiet()) {
       std::fprintf(stderr, "wrote %s: best epoch %d of %d, validation loss %.4f\n", opts.output.c_str(), info.bestEpoch,
@@ -67,15 +117,17 @@ void addTrainCommands(CLI::App& train) {
 
 void addPredictCommand(CLI::App& app) {
   struct Options {
-    std::string audio, model, speaker, output;
+    std::string audio, model, faceModel, speaker, output;
   };
   auto o = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
       "predict",
-      "Head poses for an audio file without rendering: writes DIR/poses.csv (OpenFace's columns,\n"
-      "renderable with `posetalk render --motion DIR`).");
+      "Head poses (and with --face-model, face coefficients) for an audio file without rendering:\n"
+      "writes DIR/poses.csv (OpenFace's columns) and DIR/coeffs.npy [frames, identity+expression],\n"
+      "renderable with `posetalk render --motion DIR`.");
   cmd->add_option("--audio", o->audio, "Any audio or video file FFmpeg reads")->required();
   cmd->add_option("--pose-model", o->model, "A pose model from `posetalk train posegan`")->required();
+  cmd->add_option("--face-model", o->faceModel, "A face model from `posetalk train pgface`");
   cmd->add_option("--speaker", o->speaker, "Whose motion (a speaker the model knows)")->required();
   cmd->add_option("-o,--output", o->output, "The folder to write")->required();
   cmd->callback([o] {
@@ -84,8 +136,19 @@ void addPredictCommand(CLI::App& app) {
     const PoseModelInfo& info = generator.info();
     const NpyArray features = speechFeatures(o->audio, info.fpsNum, info.fpsDen);
     const std::vector<HeadPose> poses = generator.generate(features, o->speaker);
+    NpyArray coefficients;
+    if (!o->faceModel.empty()) {
+      const FaceGenerator face(o->faceModel);
+      if (int64_t(face.info().fpsNum) * info.fpsDen != int64_t(info.fpsNum) * face.info().fpsDen) {
+        fail("--face-model {}: runs at another frame rate than --pose-model {}", o->faceModel, o->model);
+      }
+      coefficients = face.generate(features, poses, o->speaker);
+    }
     std::filesystem::create_directories(o->output);
     writePoseCsv((std::filesystem::path(o->output) / "poses.csv").string(), poses, double(info.fpsNum) / info.fpsDen);
+    if (!coefficients.data.empty()) {
+      writeNpy((std::filesystem::path(o->output) / "coeffs.npy").string(), coefficients.data.data(), coefficients.shape);
+    }
     if (!ProgressBar::quiet()) std::fprintf(stderr, "wrote %s/poses.csv: %zu frames\n", o->output.c_str(), poses.size());
   });
 }

@@ -211,7 +211,7 @@ const PoseModelSpeaker* PoseModelInfo::speaker(const std::string& name) const {
   return nullptr;
 }
 
-PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(const PoseTrainProgress&)>& progress) {
+PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(const TrainProgress&)>& progress) {
   const DatasetInfo data = readDataset(o.dataset);
   if (o.output.empty()) fail("-o: give the model file to write");
   PoseModelInfo info;
@@ -277,7 +277,7 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
 
   const size_t perEpoch = o.maxWindows > 0 ? std::min(o.maxWindows, train.size()) : train.size();
   const size_t steps = (perEpoch + size_t(o.batch) - 1) / size_t(o.batch);
-  PoseTrainProgress report;
+  TrainProgress report;
   report.epochs = o.epochs;
   report.steps = steps;
   report.resumed = resumed;

@@ -72,7 +72,7 @@ struct PoseTrainOptions {
   size_t maxWindows = 0;  // per epoch, 0 = all (quick runs)
 };
 
-struct PoseTrainProgress {
+struct TrainProgress {  // shared by every trainer
   int epoch = 0, epochs = 0;
   size_t step = 0, steps = 0;  // within the epoch
   double generatorLoss = 0, discriminatorLoss = 0, validationLoss = -1;
@@ -82,7 +82,7 @@ struct PoseTrainProgress {
 // Trains (or resumes from "<output>.ckpt"), keeps the best epoch on the
 // validation clips, writes the model file atomically and removes the
 // checkpoint. Deterministic for a given seed and thread count.
-PoseModelInfo trainPoseGan(const PoseTrainOptions& options, const std::function<void(const PoseTrainProgress&)>& progress);
+PoseModelInfo trainPoseGan(const PoseTrainOptions& options, const std::function<void(const TrainProgress&)>& progress);
 
 class PoseGenerator {
  public:
