@@ -253,3 +253,55 @@ TEST(PgFace, TheGramMatrixGivesTheWeightedVertexError) {
 
 }  // namespace
 }  // namespace posetalk
+
+#include "src/eval/model_eval.h"
+
+namespace posetalk {
+namespace {
+
+TEST(ModelEval, TablesTwoAndThreeOnTheTestSplit) {
+  test::ScratchDir dir;
+  trainPoseGan(tiny(dir / "gan.pose"), {});
+  PoseTrainOptions cnn = tiny(dir / "cnn.pose");
+  cnn.config.adversarial = false;
+  trainPoseGan(cnn, {});
+  trainPgFace(tinyFace(dir / "pg.face"), {});
+  FaceTrainOptions fixed = tinyFace(dir / "fixed.face");
+  fixed.config.fixedIdentity = true;
+  trainPgFace(fixed, {});
+
+  ModelEvalOptions o;
+  o.dataset = dataset();
+  o.window = 32;
+  o.posegan = dir / "gan.pose";
+  o.cnn = dir / "cnn.pose";
+  o.pgface = dir / "pg.face";
+  o.fixedFace = dir / "fixed.face";
+  const ModelEvalReport r = evaluateModels(o);
+  ASSERT_EQ(r.table2.size(), 5u);
+  ASSERT_EQ(r.table3.size(), 2u);
+  for (const PoseScore& p : r.table2) {
+    EXPECT_TRUE(std::isfinite(p.pose) && p.pose > 0) << p.method;
+    EXPECT_GT(p.windows, 0u);
+  }
+  // Mean never moves: its L_p-motion is the true motion's energy, which every
+  // method that follows the truth even roughly must not exceed by much, and
+  // its L_pose is the truth's spread (about 2 for normalized poses: the
+  // window term plus the initial-pose term).
+  EXPECT_NEAR(r.table2[0].pose, 2.0, 1.0);
+  EXPECT_EQ(r.table2[0].method, "Mean");
+  EXPECT_EQ(r.table2[4].method, "PoseGAN");
+  // The generators start from the true initial pose: they beat Mean there.
+  EXPECT_LT(r.table2[4].pose, r.table2[0].pose);
+  EXPECT_LT(r.table2[3].pose, r.table2[0].pose);
+  for (const FaceScore& f : r.table3) EXPECT_TRUE(std::isfinite(f.shape) && f.shape > 0) << f.method;
+  EXPECT_TRUE(r.hasOffset);
+  EXPECT_LE(std::abs(r.avOffset), 2) << "correlation " << r.avCorrelation;
+
+  writeEvalCsv(r, dir.path());
+  EXPECT_NE(test::readFile(dir / "table2.csv").find("PoseGAN,"), std::string::npos);
+  EXPECT_NE(test::readFile(dir / "eval.md").find("| Fixed identity |"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace posetalk

@@ -21,8 +21,6 @@ constexpr Planned kPlanned[] = {
     {"train", "vid2vid", "Train the image-to-image generator on a speaker's video", "learning, issue 6"},
     {nullptr, "finetune", "Personalize PoseGAN and PGFace to a new speaker from minutes of video",
      "learning, issue 5"},
-    {nullptr, "eval", "Print the paper's evaluation tables on a dataset's test split",
-     "evaluation, issue 5"},
     {nullptr, "figures", "Make the paper's figures from evaluation results", "evaluation, issue 5"},
 };
 
@@ -58,6 +56,7 @@ void addPlannedCommands(CLI::App& app) {
   addDatasetCommands(*dataset);
   addTrainCommands(*train);
   addPredictCommand(app);
+  addEvalCommand(app);
   dataset->require_subcommand(1);
   train->require_subcommand(1);
   model->require_subcommand(1);

@@ -1,12 +1,15 @@
 // posetalk synth: speech -> motion -> frames -> MP4, streaming.
 //
-// The learned motion (PoseGAN, PGFace: issue 5) is not built yet. Until it
-// is, the head keeps the paper's "mean pose" baseline with its jaw following
-// the speech's loudness (src/motion/loudness_motion.h); synth says so.
+// Motion: by default the shipped models (models/posegan-<speaker>.pose and
+// models/pgface.face, trained by scripts/train-default-models.sh): PoseGAN's
+// head poses and PGFace's face (src/motion/learned_motion.h). --pose-model
+// mean keeps the speaker's mean pose (the paper's Mean baseline);
+// --face-model loudness is the jaw-follows-loudness placeholder of before.
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -20,6 +23,7 @@
 #include "src/core/progress.h"
 #include "src/app/head_video.h"
 #include "src/data/speech_synthesizer.h"
+#include "src/motion/learned_motion.h"
 #include "src/motion/loudness_motion.h"
 
 namespace posetalk {
@@ -47,11 +51,31 @@ class TemporarySpeechFile {
   std::string path_;
 };
 
+// Where the shipped models are: $POSETALK_MODELS, else the source tree's models/.
+std::string modelsDirectory() {
+  if (const char* env = std::getenv("POSETALK_MODELS")) return env;
+#ifdef POSETALK_MODELS_DIR
+  return POSETALK_MODELS_DIR;
+#else
+  return "models";
+#endif
+}
+
+std::string shippedModel(const std::string& file, const char* option) {
+  const std::string path = (std::filesystem::path(modelsDirectory()) / file).string();
+  if (!std::filesystem::exists(path)) {
+    fail("{}: the shipped model {} is missing (make it with scripts/train-default-models.sh, or give a model file)",
+         option, path);
+  }
+  return path;
+}
+
 }  // namespace
 
 void addSynthCommand(CLI::App& app) {
   struct Options {
     std::string audio, text, output;
+    std::string speaker = "ada", poseModel = "posegan", faceModel = "pgface";
     HeadVideoOptions video;
     int width = 0, height = 0;
     EncodingOptions encoding;
@@ -62,14 +86,21 @@ void addSynthCommand(CLI::App& app) {
       "Speech in, talking-head MP4 out: audio -> head motion -> ray-traced frames -> MP4,\n"
       "streamed frame by frame (memory does not grow with the audio's length).\n"
       "Without --audio it speaks the bundled sample speech (made with espeak-ng).\n"
-      "Motion: the learned PoseGAN/PGFace models are not built yet (issue 5); until then\n"
-      "the head keeps its rest pose (the paper's mean-pose baseline) with the jaw\n"
-      "following the speech's loudness, and blinks.");
+      "Motion: PoseGAN's head poses in the chosen speaker's style and PGFace's face, from\n"
+      "the shipped models (models/), or models you trained.");
   auto* audio = cmd->add_option("--audio", o->audio, "Any audio or video file FFmpeg reads");
   cmd->add_option("--text", o->text, "Speak this text with espeak-ng instead of an audio file")
       ->excludes(audio)
       ->check([](const std::string& t) { return t.find_first_not_of(" \t\n") == std::string::npos ? std::string("is empty") : std::string(); });
   cmd->add_option("-o,--output", o->output, "The MP4 to write")->required();
+  cmd->add_option("--speaker", o->speaker, "Whose head motion: a speaker of the pose model (shipped: ada, boris, chen, dana, emil)")
+      ->capture_default_str();
+  cmd->add_option("--pose-model", o->poseModel,
+                  "posegan (the shipped model of --speaker), mean (the speaker's mean pose), or a .pose file")
+      ->capture_default_str();
+  cmd->add_option("--face-model", o->faceModel,
+                  "pgface (the shipped model), loudness (the jaw follows the loudness), or a .face file")
+      ->capture_default_str();
   addSceneOptions(*cmd, o->video);
   cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
@@ -88,7 +119,19 @@ void addSynthCommand(CLI::App& app) {
       audioPath = speech->path();
     }
     const FrameRate fps = parseFrameRate(o->encoding.fps);
-    LoudnessMotion motion(audioPath, head.model(), head.restPose(), fps.value(), head.scene().render.seed);
+    LearnedMotionOptions learned;
+    learned.audio = audioPath;
+    learned.speaker = o->speaker;
+    learned.fps = fps.value();
+    learned.meanPose = o->poseModel == "mean";
+    learned.poseModel = o->poseModel == "posegan" || learned.meanPose
+                            ? shippedModel("posegan-" + o->speaker + ".pose", "--speaker")
+                            : o->poseModel;
+    const bool loudness = o->faceModel == "loudness";
+    learned.faceModel = o->faceModel == "pgface" || loudness ? shippedModel("pgface.face", "--face-model") : o->faceModel;
+    const LearnedMotion motion(learned, head.model());
+    std::unique_ptr<LoudnessMotion> jaw;
+    if (loudness) jaw = std::make_unique<LoudnessMotion>(audioPath, head.model(), head.restPose(), fps.value(), head.scene().render.seed);
     MuxJob job;
     job.audioPath = audioPath;
     job.outputPath = o->output;
@@ -98,14 +141,15 @@ void addSynthCommand(CLI::App& app) {
     job.progressLabel = "synth";
     job.frameAt = [&](int64_t i) {
       const FrameMotion m = motion.frame(i);
-      return head.renderRgb8(i, m.pose, m.identity, m.expression);
+      return head.renderRgb8(i, m.pose, m.identity, jaw ? jaw->frame(i).expression : m.expression);
     };
     MuxResult r = runMux(job);
     if (!ProgressBar::quiet()) {
       std::fprintf(stderr,
-                   "wrote %s: %lld frames, %.3f s (motion: mean pose + loudness-driven jaw; the "
-                   "learned models are not built yet)\n",
-                   o->output.c_str(), static_cast<long long>(r.frames), r.videoSeconds);
+                   "wrote %s: %lld frames, %.3f s (speaker %s; pose: %s; face: %s)\n", o->output.c_str(),
+                   static_cast<long long>(r.frames), r.videoSeconds, o->speaker.c_str(),
+                   learned.meanPose ? "mean pose" : learned.poseModel.c_str(),
+                   loudness ? "loudness-driven jaw" : learned.faceModel.c_str());
     }
   });
 }

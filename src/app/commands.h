@@ -32,6 +32,7 @@ void addDatasetCommands(CLI::App& dataset);
 // train posegan (under "train"); predict.
 void addTrainCommands(CLI::App& train);
 void addPredictCommand(CLI::App& app);
+void addEvalCommand(CLI::App& app);
 // model info, model import (under the "model" command made by addPlannedCommands).
 void addModelCommands(CLI::App& model);
 // If argv runs a planned command (not --help), the one-line error to print;

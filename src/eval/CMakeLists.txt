@@ -3,6 +3,6 @@
 # come with issue 5.
 find_library(LIBSVM_LIBRARY svm REQUIRED)
 find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
-add_library(posetalk_eval dataset_checks.cpp)
+add_library(posetalk_eval dataset_checks.cpp model_eval.cpp)
 target_include_directories(posetalk_eval PRIVATE "${LIBSVM_INCLUDE_DIR}")
-target_link_libraries(posetalk_eval PUBLIC posetalk_data PRIVATE "${LIBSVM_LIBRARY}" posetalk_warnings)
+target_link_libraries(posetalk_eval PUBLIC posetalk_data posetalk_motion PRIVATE "${LIBSVM_LIBRARY}" posetalk_warnings)

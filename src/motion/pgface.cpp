@@ -383,6 +383,9 @@ NpyArray FaceGenerator::generate(const NpyArray& features, const std::vector<Hea
   out.shape = {t, k};
   out.data.resize(t * k);
   if (t == 0) return out;
+  // One thread: the same bytes for any --threads (a split reduction would
+  // round differently), and inference is a few milliseconds a window.
+  torchutil::setThreads(1);
   torch::NoGradGuard noGrad;
   const torch::Tensor audio = padContext(torchutil::normalizedColumns(features, m.featureMean, m.featureStd), m.config.context);
   NpyArray poseRows;

@@ -359,7 +359,8 @@ PoseGenerator::PoseGenerator(const std::string& path) : impl_(std::make_unique<I
 PoseGenerator::~PoseGenerator() = default;
 const PoseModelInfo& PoseGenerator::info() const { return impl_->info; }
 
-std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const std::string& speaker) const {
+std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const std::string& speaker,
+                                              const HeadPose* start) const {
   const PoseModelInfo& m = impl_->info;
   const PoseModelSpeaker* s = m.speaker(speaker);
   if (!s) {
@@ -372,28 +373,35 @@ std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const st
   }
   const int64_t t = int64_t(features.rows()), window = m.config.window;
   if (t == 0) return {};
+  // One thread: the same bytes for any --threads (a split reduction would
+  // round differently), and inference is a few milliseconds a window.
+  torchutil::setThreads(1);
   torch::NoGradGuard noGrad;
   torch::Tensor audio = normalizedFeatures(features, m.featureMean, m.featureStd);  // [D, T]
   if (t < window) audio = torch::cat({audio, torch::zeros({audio.size(0), window - t})}, 1);  // pad with the mean
   const int64_t total = std::max(t, window);
   torch::Tensor out = torch::zeros({6, total});
   torch::Tensor p0 = torch::zeros({1, 6});  // the mean pose, normalized
+  if (start) {
+    const std::array<float, 6> v = s->poses.normalize(*start);
+    p0 = torch::tensor(std::vector<float>(v.begin(), v.end())).unsqueeze(0);
+  }
   // Windows overlap by a quarter: each next one starts from the pose the
   // previous one generated at its start, and the overlap crossfades from the
   // old frames to the new, so the joins are as smooth as the windows.
   const int64_t overlap = window / 4;
   int64_t done = 0;  // frames generated
   while (done < total) {
-    const int64_t start = done == 0 ? 0 : std::min(done - overlap, total - window);
-    if (done > 0) p0 = out.select(1, start).unsqueeze(0).clone();
-    const torch::Tensor y = impl_->g->forward(audio.narrow(1, start, window).unsqueeze(0), p0)[0];
-    const int64_t shared = done - start;  // frames both windows generated
+    const int64_t first = done == 0 ? 0 : std::min(done - overlap, total - window);
+    if (done > 0) p0 = out.select(1, first).unsqueeze(0).clone();
+    const torch::Tensor y = impl_->g->forward(audio.narrow(1, first, window).unsqueeze(0), p0)[0];
+    const int64_t shared = done - first;  // frames both windows generated
     for (int64_t i = 0; i < shared; ++i) {
       const float w = float(i + 1) / float(shared + 1);
-      out.select(1, start + i).mul_(1 - w).add_(y.select(1, i), w);
+      out.select(1, first + i).mul_(1 - w).add_(y.select(1, i), w);
     }
     out.narrow(1, done, window - shared).copy_(y.narrow(1, shared, window - shared));
-    done = start + window;
+    done = first + window;
   }
   std::vector<HeadPose> poses(static_cast<size_t>(t));
   const auto acc = out.accessor<float, 2>();

@@ -92,8 +92,10 @@ class PoseGenerator {
   ~PoseGenerator();
   const PoseModelInfo& info() const;
   // Poses for raw features [T, featureDims] at the model's rate, for
-  // `speaker` (one the model knows), starting from their mean pose.
-  std::vector<HeadPose> generate(const NpyArray& features, const std::string& speaker) const;
+  // `speaker` (one the model knows), starting from their mean pose or from
+  // `start` (evaluation windows start from the true initial pose).
+  std::vector<HeadPose> generate(const NpyArray& features, const std::string& speaker,
+                                 const HeadPose* start = nullptr) const;
 
  private:
   struct Impl;

@@ -1,0 +1,43 @@
+// posetalk eval: the paper's Tables 2 and 3 and the A/V offset on a
+// dataset's test split (src/eval/model_eval.h).
+#include <cstdio>
+#include <filesystem>
+
+#include "src/app/commands.h"
+#include "src/app/encoding_options.h"
+#include "src/core/error.h"
+#include "src/eval/model_eval.h"
+
+namespace posetalk {
+
+void addEvalCommand(CLI::App& app) {
+  auto o = std::make_shared<ModelEvalOptions>();
+  auto out = std::make_shared<std::string>();
+  CLI::App* cmd = app.add_subcommand(
+      "eval",
+      "The paper's evaluation on a dataset's test split: Table 2 (L_pose, L_p-motion for Mean,\n"
+      "Random, NN, CNN, PoseGAN over 256-frame windows, generators started from the true\n"
+      "initial pose), Table 3 (L_shape, L_s-motion for the fixed-identity baseline and PGFace,\n"
+      "from the true poses) and the audio-visual offset of PGFace's mouth. Model paths may\n"
+      "contain {speaker}. Prints Markdown; --out also writes eval.md, table2.csv, table3.csv.");
+  cmd->add_option("--data", o->dataset, "The dataset folder")->required();
+  cmd->add_option("--posegan", o->posegan, "PoseGAN model(s), e.g. 'models/posegan-{speaker}.pose'");
+  cmd->add_option("--cnn", o->cnn, "CNN baseline model(s) (train posegan --no-gan)");
+  cmd->add_option("--pgface", o->pgface, "PGFace model");
+  cmd->add_option("--fixed-identity", o->fixedFace, "Fixed-identity baseline model (train pgface --fixed-identity)");
+  cmd->add_option("--model", o->model, "The morphable model of the coefficients (default: the dataset's)");
+  cmd->add_option("--out", *out, "A folder for eval.md and the CSV tables");
+  cmd->callback([o, out] {
+    applyGlobalOptions();
+    o->seed = globalOptions().seed;
+    const ModelEvalReport r = evaluateModels(*o);
+    std::printf("%s", evalMarkdown(r).c_str());
+    std::fflush(stdout);
+    if (!out->empty()) {
+      std::filesystem::create_directories(*out);
+      writeEvalCsv(r, *out);
+    }
+  });
+}
+
+}  // namespace posetalk

@@ -1,0 +1,213 @@
+#include "src/eval/model_eval.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+#include "src/core/atomic_output.h"
+#include "src/core/error.h"
+#include "src/data/dataset.h"
+#include "src/face/builtin_head.h"
+#include "src/face/model_file.h"
+#include "src/motion/pgface.h"
+#include "src/motion/pose_baselines.h"
+#include "src/motion/posegan.h"
+
+namespace posetalk {
+namespace {
+
+std::string forSpeaker(std::string pattern, const std::string& speaker) {
+  const size_t at = pattern.find("{speaker}");
+  if (at != std::string::npos) pattern.replace(at, 9, speaker);
+  return pattern;
+}
+
+NpyArray normalized(const NpyArray& a, const std::vector<double>& mean, const std::vector<double>& sd) {
+  NpyArray out = a;
+  const size_t d = a.cols();
+  for (size_t i = 0; i < out.data.size(); ++i) out.data[i] = float((a.data[i] - mean[i % d]) / sd[i % d]);
+  return out;
+}
+
+NpyArray rows(const NpyArray& a, size_t from, size_t count) {
+  NpyArray out;
+  out.shape = {count, a.cols()};
+  out.data.assign(a.data.begin() + long(from * a.cols()), a.data.begin() + long((from + count) * a.cols()));
+  return out;
+}
+
+struct Sums {
+  double pose = 0, motion = 0;
+  size_t n = 0;
+  void add(const std::vector<float>& fake, const std::vector<float>& real) {
+    const size_t t = real.size() / 6;
+    double p = 0, m = 0;
+    for (size_t i = 0; i < t * 6; ++i) p += std::pow(double(fake[i]) - real[i], 2);
+    for (size_t d = 0; d < 6; ++d) p += std::pow(double(fake[d]) - real[d], 2) * double(t);  // the initial-pose term
+    for (size_t i = 6; i < t * 6; ++i) m += std::pow((double(fake[i]) - fake[i - 6]) - (double(real[i]) - real[i - 6]), 2);
+    pose += p / double(t * 6);
+    motion += m / double((t - 1) * 6);
+    ++n;
+  }
+};
+
+MorphableModel morphableModelFor(const std::string& name, const std::string& dataset) {
+  if (name == "builtin") return makeBuiltinHead();
+  if (std::filesystem::exists(name)) return loadModel(name);
+  fail("dataset {}: its coefficients drive the morphable model \"{}\"; give it as --model FILE.ptm", dataset, name);
+}
+
+}  // namespace
+
+ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
+  const DatasetInfo data = readDataset(o.dataset);
+  ModelEvalReport report;
+  std::map<std::string, Sums> pose;
+  const std::vector<std::string> methods = {"Mean", "Random", "NN", "CNN", "PoseGAN"};
+  double shapeSum[2] = {0, 0}, shapeMotion[2] = {0, 0};
+  size_t faceFrames = 0;
+  std::unique_ptr<MorphableModel> model;
+  Eigen::MatrixXd gram;
+  std::vector<double> energy, mouth;  // test frames, for the A/V offset
+  int jaw = -1;
+
+  for (const DatasetSpeaker& s : data.speakers) {
+    const std::vector<double> pm(s.poses.mean.begin(), s.poses.mean.end()), ps(s.poses.std.begin(), s.poses.std.end());
+    const std::vector<double> fm(data.features.mean.begin(), data.features.mean.end()),
+        fs(data.features.std.begin(), data.features.std.end());
+    PoseCorpus corpus;
+    std::vector<const DatasetClip*> tests;
+    for (const DatasetClip& c : s.clips) {
+      if (c.split == Split::Train) {
+        const ClipArrays a = readClip(o.dataset, data, s, c);
+        corpus.features.push_back(normalized(a.features, fm, fs));
+        corpus.poses.push_back(normalized(a.poses, pm, ps));
+      } else if (c.split == Split::Test) {
+        tests.push_back(&c);
+      }
+    }
+    std::unique_ptr<PoseGenerator> gan, cnn;
+    if (!o.posegan.empty()) gan = std::make_unique<PoseGenerator>(forSpeaker(o.posegan, s.name));
+    if (!o.cnn.empty()) cnn = std::make_unique<PoseGenerator>(forSpeaker(o.cnn, s.name));
+    std::unique_ptr<FaceGenerator> faces[2];
+    if (!o.fixedFace.empty()) faces[0] = std::make_unique<FaceGenerator>(forSpeaker(o.fixedFace, s.name));
+    if (!o.pgface.empty()) faces[1] = std::make_unique<FaceGenerator>(forSpeaker(o.pgface, s.name));
+    if ((faces[0] || faces[1]) && !model) {
+      model = std::make_unique<MorphableModel>(morphableModelFor(o.model.empty() ? data.model : o.model, o.dataset));
+      gram = shapeLossGram(*model, faces[1] ? faces[1]->info().lowerFaceWeight : faces[0]->info().lowerFaceWeight);
+      const auto it = std::find(model->expressionNames.begin(), model->expressionNames.end(), "jawOpen");
+      if (it != model->expressionNames.end()) jaw = int(it - model->expressionNames.begin());
+    }
+    size_t windowIndex = 0;
+    for (const DatasetClip* c : tests) {
+      const ClipArrays a = readClip(o.dataset, data, s, *c);
+      const NpyArray nf = normalized(a.features, fm, fs), np = normalized(a.poses, pm, ps);
+      for (size_t b = 0; b + o.window <= c->frames; b += o.window, ++windowIndex) {
+        const std::vector<float> truth = rows(np, b, o.window).data;
+        pose["Mean"].add(meanPoseBaseline(o.window), truth);
+        pose["Random"].add(randomPoseBaseline(corpus, o.window, o.seed ^ (windowIndex * 7919 + std::hash<std::string>()(s.name))), truth);
+        pose["NN"].add(nearestNeighbourPoses(corpus, rows(nf, b, o.window)), truth);
+        std::array<float, 6> start;
+        std::copy_n(&a.poses.data[b * 6], 6, start.begin());
+        const HeadPose p0 = fromArray(start);
+        for (auto [name, g] : {std::pair<const char*, PoseGenerator*>{"CNN", cnn.get()}, {"PoseGAN", gan.get()}}) {
+          if (!g) continue;
+          const std::vector<HeadPose> out = g->generate(rows(a.features, b, o.window), s.name, &p0);
+          std::vector<float> fake;
+          for (const HeadPose& h : out) {
+            const auto v = s.poses.normalize(h);
+            fake.insert(fake.end(), v.begin(), v.end());
+          }
+          pose[name].add(fake, truth);
+        }
+      }
+      // Table 3 and the A/V offset on every test frame, from the true poses.
+      std::vector<HeadPose> truePoses;
+      for (size_t t = 0; t < c->frames; ++t) {
+        std::array<float, 6> v;
+        std::copy_n(&a.poses.data[t * 6], 6, v.begin());
+        truePoses.push_back(fromArray(v));
+      }
+      const size_t k = a.coefficients.cols();
+      for (int f = 0; f < 2; ++f) {
+        if (!faces[f]) continue;
+        const NpyArray predicted = faces[f]->generate(a.features, truePoses, s.name);
+        Eigen::VectorXd previous;
+        for (size_t t = 0; t < c->frames; ++t) {
+          Eigen::VectorXd e(static_cast<Eigen::Index>(k));
+          for (size_t d = 0; d < k; ++d) e[Eigen::Index(d)] = double(predicted.data[t * k + d]) - a.coefficients.data[t * k + d];
+          shapeSum[f] += e.dot(gram * e);
+          if (t > 0) shapeMotion[f] += (e - previous).dot(gram * (e - previous));
+          previous = e;
+        }
+        if (f == 1 && jaw >= 0) {
+          for (size_t t = 0; t < c->frames; ++t) {
+            energy.push_back(a.features.data[t * a.features.cols() + 26]);
+            mouth.push_back(predicted.data[t * k + size_t(model->identityCount() + jaw)]);
+          }
+        }
+      }
+      if (faces[0] || faces[1]) faceFrames += c->frames;
+    }
+  }
+  for (const std::string& m : methods) {
+    if (!pose.count(m)) continue;
+    const Sums& x = pose[m];
+    report.table2.push_back({m, x.pose / double(x.n), x.motion / double(x.n), x.n});
+  }
+  const char* faceNames[2] = {"Fixed identity", "PGFace"};
+  for (int f = 0; f < 2; ++f) {
+    if (faceFrames == 0 || (f == 0 ? o.fixedFace.empty() : o.pgface.empty())) continue;
+    report.table3.push_back({faceNames[f], shapeSum[f] / double(faceFrames), shapeMotion[f] / double(faceFrames), faceFrames});
+  }
+  if (energy.size() > 100) {
+    // The lag of the best correlation: positive when the mouth trails the sound.
+    auto corr = [&](int lag) {
+      double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0, n = 0;
+      for (size_t i = 20; i + 20 < energy.size(); ++i) {
+        const double x = energy[i], y = mouth[size_t(long(i) + lag)];
+        sa += x, sb += y, saa += x * x, sbb += y * y, sab += x * y, ++n;
+      }
+      const double den = std::sqrt((saa - sa * sa / n) * (sbb - sb * sb / n));
+      return den > 0 ? (sab - sa * sb / n) / den : 0.0;
+    };
+    report.hasOffset = true;
+    for (int lag = -10; lag <= 10; ++lag) {
+      if (corr(lag) > corr(report.avOffset)) report.avOffset = lag;
+    }
+    report.avCorrelation = corr(report.avOffset);
+  }
+  return report;
+}
+
+std::string evalMarkdown(const ModelEvalReport& r) {
+  std::string md;
+  if (!r.table2.empty()) {
+    md += "Table 2: head pose on the test windows (normalized per speaker; lower is better)\n\n";
+    md += "| method | L_pose | L_p-motion | windows |\n|---|---|---|---|\n";
+    for (const PoseScore& p : r.table2) md += fmt::format("| {} | {:.3f} | {:.4f} | {} |\n", p.method, p.pose, p.motion, p.windows);
+  }
+  if (!r.table3.empty()) {
+    md += "\nTable 3: face shape on the test frames (mm^2 on the vertices, lower face x10)\n\n";
+    md += "| method | L_shape | L_s-motion | frames |\n|---|---|---|---|\n";
+    for (const FaceScore& f : r.table3) md += fmt::format("| {} | {:.3f} | {:.4f} | {} |\n", f.method, f.shape, f.motion, f.frames);
+  }
+  if (r.hasOffset) {
+    md += fmt::format("\nAudio-visual offset (PGFace's jaw opening vs speech energy): {} frames (correlation {:.2f})\n",
+                      r.avOffset, r.avCorrelation);
+  }
+  return md;
+}
+
+void writeEvalCsv(const ModelEvalReport& r, const std::string& dir) {
+  std::string t2 = "method,L_pose,L_p_motion,windows\n", t3 = "method,L_shape,L_s_motion,frames\n";
+  for (const PoseScore& p : r.table2) t2 += fmt::format("{},{:.6f},{:.6f},{}\n", p.method, p.pose, p.motion, p.windows);
+  for (const FaceScore& f : r.table3) t3 += fmt::format("{},{:.6f},{:.6f},{}\n", f.method, f.shape, f.motion, f.frames);
+  writeFileAtomically((std::filesystem::path(dir) / "table2.csv").string(), t2);
+  writeFileAtomically((std::filesystem::path(dir) / "table3.csv").string(), t3);
+  writeFileAtomically((std::filesystem::path(dir) / "eval.md").string(), evalMarkdown(r));
+}
+
+}  // namespace posetalk

@@ -1,0 +1,51 @@
+// `posetalk eval`: the paper's tables on a dataset's test split.
+//   Table 2: L_pose and L_p-motion (as in training, on poses normalized per
+//            speaker) over the test clips' 256-frame windows for Mean,
+//            Random, NN, CNN and PoseGAN; the generators start each window
+//            from its true initial pose.
+//   Table 3: L_shape and L_s-motion (mm^2 on the model's vertices, lower
+//            face x10) for the fixed-identity baseline and PGFace, given the
+//            true poses.
+//   The audio-visual offset: the lag (frames) at which PGFace's mouth
+//   opening correlates best with the speech's energy (0 = in sync).
+// Model paths may contain "{speaker}" for per-speaker models.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace posetalk {
+
+struct ModelEvalOptions {
+  std::string dataset;
+  std::string posegan, cnn;      // .pose files (patterns); empty: row omitted
+  std::string pgface, fixedFace; // .face files; empty: row omitted
+  std::string model;             // the morphable model ("" = the dataset's)
+  size_t window = 256;
+  uint64_t seed = 0;
+};
+
+struct PoseScore {
+  std::string method;
+  double pose = 0, motion = 0;
+  size_t windows = 0;
+};
+struct FaceScore {
+  std::string method;
+  double shape = 0, motion = 0;
+  size_t frames = 0;
+};
+struct ModelEvalReport {
+  std::vector<PoseScore> table2;
+  std::vector<FaceScore> table3;
+  bool hasOffset = false;
+  int avOffset = 0;
+  double avCorrelation = 0;
+};
+
+ModelEvalReport evaluateModels(const ModelEvalOptions& options);
+std::string evalMarkdown(const ModelEvalReport& report);
+// table2.csv and table3.csv
+void writeEvalCsv(const ModelEvalReport& report, const std::string& dir);
+
+}  // namespace posetalk

@@ -1,0 +1,38 @@
+// The learned motion of `posetalk synth`: PoseGAN's head poses and PGFace's
+// face coefficients for a whole audio file, computed up front at the models'
+// frame rate (a few hundred bytes a frame, so an hour is tens of MB, not
+// frames) and served frame by frame at the video's rate (linearly
+// resampled when the rates differ). The identity is PGFace's mean over the
+// whole audio: one person, one face shape for the video.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "src/core/npy.h"
+#include "src/motion/loudness_motion.h"
+
+namespace posetalk {
+
+struct LearnedMotionOptions {
+  std::string audio;
+  std::string poseModel;  // a PoseGAN (or CNN) .pose file
+  bool meanPose = false;  // the paper's Mean baseline: the speaker's mean pose throughout
+  std::string faceModel;  // a PGFace .face file
+  std::string speaker;
+  double fps = 30;        // the video's
+};
+
+class LearnedMotion {
+ public:
+  explicit LearnedMotion(const LearnedMotionOptions& options, const MorphableModel& model);
+  FrameMotion frame(int64_t i) const;  // any order
+  size_t frames() const { return poses_.size(); }
+
+ private:
+  std::vector<HeadPose> poses_;
+  NpyArray expression_;  // [T, expression dims]
+  Eigen::VectorXf identity_;
+};
+
+}  // namespace posetalk

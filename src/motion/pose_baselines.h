@@ -1,0 +1,28 @@
+// The paper's pose baselines (Table 2), on poses normalized per speaker
+// ([6, T] row-major per frame: frame t is values [6t, 6t + 6)):
+//   Mean   -- the speaker's mean pose throughout (0 when normalized);
+//   Random -- a real sequence of the speaker's, from a random place in
+//             their training clips;
+//   NN     -- for each window, the poses of the training window whose speech
+//             features are nearest (L2 on the normalized features).
+// (CNN is PoseGAN's generator trained without the GAN loss: a .pose file.)
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "src/core/npy.h"
+
+namespace posetalk {
+
+// A speaker's training material, normalized: features [T, D] and poses [T, 6] per clip.
+struct PoseCorpus {
+  std::vector<NpyArray> features, poses;
+};
+
+std::vector<float> meanPoseBaseline(size_t frames);
+std::vector<float> randomPoseBaseline(const PoseCorpus& corpus, size_t frames, uint64_t seed);
+// `features` [frames, D] normalized; candidate windows every `stride` frames.
+std::vector<float> nearestNeighbourPoses(const PoseCorpus& corpus, const NpyArray& features, size_t stride = 16);
+
+}  // namespace posetalk
