@@ -13,3 +13,8 @@ pkg_check_modules(BENCH_FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 add_executable(bench_dataset bench_dataset.cpp)
 target_link_libraries(bench_dataset PRIVATE posetalk_data posetalk_audio posetalk_face posetalk_core PkgConfig::BENCH_FFTW3F
                       posetalk_warnings)
+
+add_executable(bench_motion bench_motion.cpp)
+target_compile_definitions(bench_motion PRIVATE POSETALK_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+target_link_libraries(bench_motion PRIVATE posetalk_motion posetalk_data posetalk_audio posetalk_face posetalk_core
+                      posetalk_warnings)

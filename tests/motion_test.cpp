@@ -208,12 +208,7 @@ TEST(PgFace, LearnsTheFaceFromSpeechAndPoseDeterministically) {
   }
   ASSERT_NE(test, nullptr);
   const ClipArrays clip = readClip(dataset(), data, ada, *test);
-  std::vector<HeadPose> poses;
-  for (size_t t = 0; t < clip.poses.rows(); ++t) {
-    std::array<float, 6> v;
-    std::copy_n(&clip.poses.data[t * 6], 6, v.begin());
-    poses.push_back(fromArray(v));
-  }
+  const std::vector<HeadPose> poses = posesFromNpy(clip.poses);
   const FaceGenerator face(dir / "a.face");
   const NpyArray predicted = face.generate(clip.features, poses, "ada");
   ASSERT_EQ(predicted.rows(), clip.coefficients.rows());

@@ -346,12 +346,7 @@ DatasetInfo DatasetBuilder::commit() {
       s.clips[k].split = splits[k];
       if (splits[k] != Split::Train && s.clips.size() > 1) continue;
       const ClipArrays a = readClip(locate(s.name, s.clips[k].name), d.info, s, s.clips[k]);
-      std::vector<HeadPose> poses;
-      for (size_t t = 0; t < a.poses.rows(); ++t) {
-        std::array<float, 6> v;
-        std::copy_n(&a.poses.data[t * 6], 6, v.begin());
-        poses.push_back(fromArray(v));
-      }
+      const std::vector<HeadPose> poses = posesFromNpy(a.poses);
       trainPoses.push_back(poses);
       for (size_t t = 0; t < a.features.rows(); ++t) {
         for (size_t k2 = 0; k2 < fsum.size(); ++k2) {

@@ -10,6 +10,28 @@ namespace posetalk {
 std::array<float, 6> toArray(const HeadPose& p) { return {p.pitch, p.yaw, p.roll, p.tx, p.ty, p.tz}; }
 HeadPose fromArray(const std::array<float, 6>& v) { return {v[0], v[1], v[2], v[3], v[4], v[5]}; }
 
+NpyArray posesToNpy(const std::vector<HeadPose>& poses) {
+  NpyArray a;
+  a.shape = {poses.size(), 6};
+  a.data.reserve(poses.size() * 6);
+  for (const HeadPose& p : poses) {
+    const auto v = toArray(p);
+    a.data.insert(a.data.end(), v.begin(), v.end());
+  }
+  return a;
+}
+
+std::vector<HeadPose> posesFromNpy(const NpyArray& a) {
+  POSETALK_CHECK(a.cols() == 6 || a.rows() == 0);
+  std::vector<HeadPose> poses(a.rows());
+  for (size_t i = 0; i < a.rows(); ++i) {
+    std::array<float, 6> v;
+    std::copy_n(&a.data[i * 6], 6, v.begin());
+    poses[i] = fromArray(v);
+  }
+  return poses;
+}
+
 std::vector<HeadPose> gaussianFilterPoses(const std::vector<HeadPose>& poses, int m, double sigma) {
   POSETALK_CHECK(m >= 0 && sigma > 0);
   std::vector<double> kernel(size_t(2 * m + 1));

@@ -6,6 +6,7 @@
 #include <array>
 #include <vector>
 
+#include "src/core/npy.h"
 #include "src/face/head_pose.h"
 
 namespace posetalk {
@@ -36,6 +37,9 @@ struct PoseNormalization {
 
 std::array<float, 6> toArray(const HeadPose& p);  // (pitch, yaw, roll, tx, ty, tz)
 HeadPose fromArray(const std::array<float, 6>& v);
+// A pose sequence as the datasets store it, [T, 6] in toArray's order, and back.
+NpyArray posesToNpy(const std::vector<HeadPose>& poses);
+std::vector<HeadPose> posesFromNpy(const NpyArray& a);
 
 }  // namespace posetalk
 

@@ -15,15 +15,6 @@
 namespace posetalk {
 namespace {
 
-NpyArray posesArray(const std::vector<HeadPose>& poses) {
-  NpyArray a;
-  a.shape = {poses.size(), 6};
-  for (const HeadPose& p : poses) {
-    const auto v = toArray(p);
-    a.data.insert(a.data.end(), v.begin(), v.end());
-  }
-  return a;
-}
 
 int expressionIndex(const MorphableModel& model, const char* name) {
   const auto& n = model.expressionNames;
@@ -100,9 +91,9 @@ SyntheticClip synthesizeClip(const SpeakerStyle& style, const MorphableModel& mo
 
   SyntheticMotion motion = speechDrivenMotion(style, events, a.features, fps, random);
   const std::vector<HeadPose> tracked = options.jitter ? addTrackerJitter(motion.poses, style, random) : motion.poses;
-  a.posesClean = posesArray(motion.poses);
-  a.posesTracked = posesArray(tracked);
-  a.poses = posesArray(gaussianFilterPoses(tracked, 3, 1.5));
+  a.posesClean = posesToNpy(motion.poses);
+  a.posesTracked = posesToNpy(tracked);
+  a.poses = posesToNpy(gaussianFilterPoses(tracked, 3, 1.5));
 
   // Coefficients: the speaker's identity, then visemes + blinks + brows.
   const auto id = syntheticIdentity(style, model.identityCount());

@@ -200,17 +200,8 @@ TrackerImportResult importTrackedVideo(const TrackerImportOptions& o) {
       }
       ClipArrays arrays;
       const std::vector<HeadPose> raw(tracked.poses.begin() + long(a), tracked.poses.begin() + long(b));
-      auto posesArray = [](const std::vector<HeadPose>& ps) {
-        NpyArray x;
-        x.shape = {ps.size(), 6};
-        for (const HeadPose& p : ps) {
-          const auto v = toArray(p);
-          x.data.insert(x.data.end(), v.begin(), v.end());
-        }
-        return x;
-      };
-      arrays.posesTracked = posesArray(raw);
-      arrays.poses = posesArray(gaussianFilterPoses(raw, o.filterHalfWidth, o.filterSigma));
+      arrays.posesTracked = posesToNpy(raw);
+      arrays.poses = posesToNpy(gaussianFilterPoses(raw, o.filterHalfWidth, o.filterSigma));
       auto rows = [&](const NpyArray& x) {
         NpyArray y;
         y.shape = {n, x.cols()};

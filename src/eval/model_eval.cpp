@@ -124,12 +124,7 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
         }
       }
       // Table 3 and the A/V offset on every test frame, from the true poses.
-      std::vector<HeadPose> truePoses;
-      for (size_t t = 0; t < c->frames; ++t) {
-        std::array<float, 6> v;
-        std::copy_n(&a.poses.data[t * 6], 6, v.begin());
-        truePoses.push_back(fromArray(v));
-      }
+      const std::vector<HeadPose> truePoses = posesFromNpy(a.poses);
       const size_t k = a.coefficients.cols();
       for (int f = 0; f < 2; ++f) {
         if (!faces[f]) continue;

@@ -11,15 +11,6 @@
 namespace posetalk {
 namespace {
 
-NpyArray posesArray(const std::vector<HeadPose>& poses) {
-  NpyArray a;
-  a.shape = {poses.size(), 6};
-  for (const HeadPose& p : poses) {
-    const auto v = toArray(p);
-    a.data.insert(a.data.end(), v.begin(), v.end());
-  }
-  return a;
-}
 
 }  // namespace
 
@@ -53,14 +44,9 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
 
   // To the video's rate.
   const double modelFps = double(pi.fpsNum) / pi.fpsDen;
-  const NpyArray p = resampleFeatures(posesArray(poses), modelFps, o.fps);
+  const NpyArray p = resampleFeatures(posesToNpy(poses), modelFps, o.fps);
   const NpyArray c = resampleFeatures(coefficients, modelFps, o.fps);
-  poses_.resize(p.rows());
-  for (size_t i = 0; i < p.rows(); ++i) {
-    std::array<float, 6> v;
-    std::copy_n(&p.data[i * 6], 6, v.begin());
-    poses_[i] = fromArray(v);
-  }
+  poses_ = posesFromNpy(p);
   const size_t ni = size_t(fi.config.identityDims), ne = size_t(fi.config.expressionDims), k = ni + ne;
   identity_ = Eigen::VectorXf::Zero(Eigen::Index(ni));
   for (size_t i = 0; i < c.rows(); ++i) {

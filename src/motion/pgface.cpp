@@ -45,60 +45,43 @@ json infoToJson(const FaceModelInfo& m) {
   j["config"] = {{"feature_dims", m.config.featureDims}, {"context", m.config.context}, {"width", m.config.width},
                  {"identity_dims", m.config.identityDims}, {"expression_dims", m.config.expressionDims},
                  {"fixed_identity", m.config.fixedIdentity}};
-  j["features"] = {{"type", m.featureType}, {"mean", m.featureMean}, {"std", m.featureStd}};
-  j["fps"] = {m.fpsNum, m.fpsDen};
   j["morphable_model"] = m.morphableModel;
   j["lower_face_weight"] = m.lowerFaceWeight;
   json speakers = json::array();
   for (const FaceModelSpeaker& s : m.speakers) {
-    speakers.push_back({{"name", s.name}, {"pose_mean", s.poses.mean}, {"pose_std", s.poses.std}, {"identity", s.identity}});
+    json one = torchutil::speakerPosesJson(s.name, s.poses);
+    one["identity"] = s.identity;
+    speakers.push_back(one);
   }
   j["speakers"] = speakers;
-  j["training"] = {{"epochs", m.epochs}, {"best_epoch", m.bestEpoch}, {"validation_loss", m.validationLoss},
-                   {"dataset", m.dataset}};
-  j["created_by"] = m.createdBy;
+  torchutil::writeCommon(j, m);
   return j;
 }
 
 FaceModelInfo infoFromJson(const json& j, const std::string& file) {
   JsonReader r(file, j);
   FaceModelInfo m;
-  const int version = r.integer("version", 1, 1 << 20);
-  if (version > kFaceModelVersion) {
-    fail("{}: face model version {} is newer than this posetalk reads ({})", file, version, kFaceModelVersion);
+  torchutil::checkVersion(r, file, "face model", kFaceModelVersion);
+  {
+    JsonReader c = r.object("config");
+    m.config.featureDims = c.integer("feature_dims", 1, 100000);
+    m.config.context = c.integer("context", 4, 4096);
+    m.config.width = c.integer("width", 1, 4096);
+    m.config.identityDims = c.integer("identity_dims", 0, 100000);
+    m.config.expressionDims = c.integer("expression_dims", 0, 100000);
+    m.config.fixedIdentity = c.boolean("fixed_identity");
   }
-  r.string("kind");
-  JsonReader c = r.object("config");
-  m.config.featureDims = c.integer("feature_dims", 1, 100000);
-  m.config.context = c.integer("context", 4, 4096);
-  m.config.width = c.integer("width", 1, 4096);
-  m.config.identityDims = c.integer("identity_dims", 0, 100000);
-  m.config.expressionDims = c.integer("expression_dims", 0, 100000);
-  m.config.fixedIdentity = c.boolean("fixed_identity");
-  JsonReader f = r.object("features");
-  m.featureType = f.string("type");
-  m.featureMean = f.numbers("mean", size_t(m.config.featureDims));
-  m.featureStd = f.numbers("std", size_t(m.config.featureDims));
-  const auto fps = r.numbers("fps", 2);
-  m.fpsNum = int(fps[0]), m.fpsDen = int(fps[1]);
+  torchutil::readCommon(r, size_t(m.config.featureDims), m);
   m.morphableModel = r.string("morphable_model");
   m.lowerFaceWeight = r.number("lower_face_weight", 0, 1e6);
   const json& speakers = r.raw("speakers");
   for (size_t i = 0; i < speakers.size(); ++i) {
     JsonReader s(file, speakers[i], "speakers[" + std::to_string(i) + "]");
     FaceModelSpeaker sp;
-    sp.name = s.string("name");
-    const auto mean = s.numbers("pose_mean", 6), sd = s.numbers("pose_std", 6);
-    for (size_t k = 0; k < 6; ++k) sp.poses.mean[k] = mean[k], sp.poses.std[k] = sd[k];
+    torchutil::readSpeakerPoses(s, sp.name, sp.poses);
     sp.identity = s.numbers("identity", size_t(m.config.identityDims));
     m.speakers.push_back(sp);
   }
-  JsonReader t = r.object("training");
-  m.epochs = t.integer("epochs", 0, 1 << 20);
-  m.bestEpoch = t.integer("best_epoch", 0, 1 << 20);
-  m.validationLoss = t.number("validation_loss", 0, 1e30);
-  m.dataset = t.string("dataset");
-  m.createdBy = r.string("created_by");
   return m;
 }
 

@@ -43,16 +43,11 @@ struct FaceModelSpeaker {
   std::vector<float> identity;  // mean identity over the training clips (all speakers' for the baseline)
 };
 
-struct FaceModelInfo {
+struct FaceModelInfo : TrainedModelInfo {  // validationLoss in mm^2, weighted
   PgFaceConfig config;
-  std::string featureType, morphableModel;
-  int fpsNum = 30, fpsDen = 1;
-  std::vector<float> featureMean, featureStd;
+  std::string morphableModel;
   std::vector<FaceModelSpeaker> speakers;
   double lowerFaceWeight = 10;
-  int epochs = 0, bestEpoch = 0;
-  double validationLoss = 0;  // mm^2, weighted
-  std::string createdBy, dataset;
   const FaceModelSpeaker* speaker(const std::string& name) const;
 };
 

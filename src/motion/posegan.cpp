@@ -100,27 +100,17 @@ json infoToJson(const PoseModelInfo& m) {
   j["kind"] = m.config.adversarial ? "posegan" : "cnn";
   j["config"] = {{"feature_dims", m.config.featureDims}, {"window", m.config.window}, {"width", m.config.width},
                  {"adversarial", m.config.adversarial}};
-  j["features"] = {{"type", m.featureType}, {"mean", m.featureMean}, {"std", m.featureStd}};
-  j["fps"] = {m.fpsNum, m.fpsDen};
   json speakers = json::array();
-  for (const PoseModelSpeaker& s : m.speakers) {
-    speakers.push_back({{"name", s.name}, {"pose_mean", s.poses.mean}, {"pose_std", s.poses.std}});
-  }
+  for (const PoseModelSpeaker& s : m.speakers) speakers.push_back(torchutil::speakerPosesJson(s.name, s.poses));
   j["speakers"] = speakers;
-  j["training"] = {{"epochs", m.epochs}, {"best_epoch", m.bestEpoch}, {"validation_loss", m.validationLoss},
-                   {"dataset", m.dataset}};
-  j["created_by"] = m.createdBy;
+  torchutil::writeCommon(j, m);
   return j;
 }
 
 PoseModelInfo infoFromJson(const json& j, const std::string& file) {
   JsonReader r(file, j);
   PoseModelInfo m;
-  const int version = r.integer("version", 1, 1 << 20);
-  if (version > kPoseModelVersion) {
-    fail("{}: pose model version {} is newer than this posetalk reads ({})", file, version, kPoseModelVersion);
-  }
-  r.string("kind");
+  torchutil::checkVersion(r, file, "pose model", kPoseModelVersion);
   {
     JsonReader c = r.object("config");
     m.config.featureDims = c.integer("feature_dims", 1, 100000);
@@ -128,29 +118,14 @@ PoseModelInfo infoFromJson(const json& j, const std::string& file) {
     m.config.width = c.integer("width", 1, 4096);
     m.config.adversarial = c.boolean("adversarial");
   }
-  {
-    JsonReader f = r.object("features");
-    m.featureType = f.string("type");
-    m.featureMean = f.numbers("mean", size_t(m.config.featureDims));
-    m.featureStd = f.numbers("std", size_t(m.config.featureDims));
-  }
-  const auto fps = r.numbers("fps", 2);
-  m.fpsNum = int(fps[0]), m.fpsDen = int(fps[1]);
+  torchutil::readCommon(r, size_t(m.config.featureDims), m);
   const json& speakers = r.raw("speakers");
   for (size_t i = 0; i < speakers.size(); ++i) {
     JsonReader s(file, speakers[i], "speakers[" + std::to_string(i) + "]");
     PoseModelSpeaker sp;
-    sp.name = s.string("name");
-    const auto mean = s.numbers("pose_mean", 6), sd = s.numbers("pose_std", 6);
-    for (size_t k = 0; k < 6; ++k) sp.poses.mean[k] = mean[k], sp.poses.std[k] = sd[k];
+    torchutil::readSpeakerPoses(s, sp.name, sp.poses);
     m.speakers.push_back(sp);
   }
-  JsonReader t = r.object("training");
-  m.epochs = t.integer("epochs", 0, 1 << 20);
-  m.bestEpoch = t.integer("best_epoch", 0, 1 << 20);
-  m.validationLoss = t.number("validation_loss", 0, 1e30);
-  m.dataset = t.string("dataset");
-  m.createdBy = r.string("created_by");
   return m;
 }
 

@@ -45,17 +45,21 @@ struct PoseModelSpeaker {
   PoseNormalization poses;  // the speaker's pose statistics (their mean is the rest pose)
 };
 
-// Everything a pose model file carries besides its weights.
-struct PoseModelInfo {
-  PoseGanConfig config;
+// What every learned model file records about how it was made.
+struct TrainedModelInfo {
   std::string featureType;
   int fpsNum = 30, fpsDen = 1;
   std::vector<float> featureMean, featureStd;
-  std::vector<PoseModelSpeaker> speakers;
-  int epochs = 0;              // trained
+  int epochs = 0;             // trained
   int bestEpoch = 0;
-  double validationLoss = 0;   // alpha L_pose + beta L_p-motion at the best epoch
+  double validationLoss = 0;  // at the best epoch
   std::string createdBy, dataset;
+};
+
+// Everything a pose model file carries besides its weights.
+struct PoseModelInfo : TrainedModelInfo {
+  PoseGanConfig config;
+  std::vector<PoseModelSpeaker> speakers;  // validationLoss: alpha L_pose + beta L_p-motion
   const PoseModelSpeaker* speaker(const std::string& name) const;
 };
 

@@ -17,6 +17,7 @@
 #include "src/core/json_reader.h"
 #include "src/core/npy.h"
 #include "src/core/random.h"
+#include "src/motion/posegan.h"
 
 namespace posetalk::torchutil {
 
@@ -144,6 +145,47 @@ inline std::vector<size_t> epochOrder(size_t n, uint64_t seed, const std::string
   Random random(seed, name + " epoch " + std::to_string(epoch));
   for (size_t i = n; i > 1; --i) std::swap(order[i - 1], order[random.below(i)]);
   return order;
+}
+
+// The parts of a model file's configuration every learned model has.
+inline void writeCommon(json& j, const TrainedModelInfo& m) {
+  j["features"] = {{"type", m.featureType}, {"mean", m.featureMean}, {"std", m.featureStd}};
+  j["fps"] = {m.fpsNum, m.fpsDen};
+  j["training"] = {{"epochs", m.epochs}, {"best_epoch", m.bestEpoch}, {"validation_loss", m.validationLoss},
+                   {"dataset", m.dataset}};
+  j["created_by"] = m.createdBy;
+}
+
+inline void readCommon(JsonReader& r, size_t featureDims, TrainedModelInfo& m) {
+  JsonReader f = r.object("features");
+  m.featureType = f.string("type");
+  m.featureMean = f.numbers("mean", featureDims);
+  m.featureStd = f.numbers("std", featureDims);
+  const auto fps = r.numbers("fps", 2);
+  m.fpsNum = int(fps[0]), m.fpsDen = int(fps[1]);
+  JsonReader t = r.object("training");
+  m.epochs = t.integer("epochs", 0, 1 << 20);
+  m.bestEpoch = t.integer("best_epoch", 0, 1 << 20);
+  m.validationLoss = t.number("validation_loss", 0, 1e30);
+  m.dataset = t.string("dataset");
+  m.createdBy = r.string("created_by");
+}
+
+inline json speakerPosesJson(const std::string& name, const PoseNormalization& poses) {
+  return {{"name", name}, {"pose_mean", poses.mean}, {"pose_std", poses.std}};
+}
+
+inline void readSpeakerPoses(JsonReader& s, std::string& name, PoseNormalization& poses) {
+  name = s.string("name");
+  const auto mean = s.numbers("pose_mean", 6), sd = s.numbers("pose_std", 6);
+  for (size_t k = 0; k < 6; ++k) poses.mean[k] = mean[k], poses.std[k] = sd[k];
+}
+
+// The version check every model file starts with.
+inline void checkVersion(JsonReader& r, const std::string& file, const char* what, int supported) {
+  const int version = r.integer("version", 1, 1 << 20);
+  if (version > supported) fail("{}: {} version {} is newer than this posetalk reads ({})", file, what, version, supported);
+  r.string("kind");
 }
 
 inline void setThreads(int threads) {
