@@ -272,6 +272,7 @@ TEST(ModelEval, TablesTwoAndThreeOnTheTestSplit) {
   o.cnn = dir / "cnn.pose";
   o.pgface = dir / "pg.face";
   o.fixedFace = dir / "fixed.face";
+  o.classifierEpochs = 8;
   const ModelEvalReport r = evaluateModels(o);
   ASSERT_EQ(r.table2.size(), 5u);
   ASSERT_EQ(r.table3.size(), 2u);
@@ -290,12 +291,18 @@ TEST(ModelEval, TablesTwoAndThreeOnTheTestSplit) {
   EXPECT_LT(r.table2[4].pose, r.table2[0].pose);
   EXPECT_LT(r.table2[3].pose, r.table2[0].pose);
   for (const FaceScore& f : r.table3) EXPECT_TRUE(std::isfinite(f.shape) && f.shape > 0) << f.method;
+  ASSERT_EQ(r.table4.size(), 6u);  // Real, Mean, Random, NN, CNN, PoseGAN
+  EXPECT_EQ(r.table4[0].method, "Real");
+  for (const ConfidenceScore& c : r.table4) EXPECT_TRUE(c.confidence >= 0 && c.confidence <= 1) << c.method;
+  // Two speakers: the judge knows real motion better than a head that never moves.
+  EXPECT_GT(r.table4[0].confidence, r.table4[1].confidence);
   EXPECT_TRUE(r.hasOffset);
   EXPECT_LE(std::abs(r.avOffset), 2) << "correlation " << r.avCorrelation;
 
   writeEvalCsv(r, dir.path());
   EXPECT_NE(test::readFile(dir / "table2.csv").find("PoseGAN,"), std::string::npos);
   EXPECT_NE(test::readFile(dir / "eval.md").find("| Fixed identity |"), std::string::npos);
+  EXPECT_NE(test::readFile(dir / "table4.csv").find("Real,"), std::string::npos);
 }
 
 }  // namespace

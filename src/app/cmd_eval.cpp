@@ -18,7 +18,8 @@ void addEvalCommand(CLI::App& app) {
       "The paper's evaluation on a dataset's test split: Table 2 (L_pose, L_p-motion for Mean,\n"
       "Random, NN, CNN, PoseGAN over 256-frame windows, generators started from the true\n"
       "initial pose), Table 3 (L_shape, L_s-motion for the fixed-identity baseline and PGFace,\n"
-      "from the true poses) and the audio-visual offset of PGFace's mouth. Model paths may\n"
+      "from the true poses), Table 4 (a CNN speaker classifier's confidence in the true speaker\n"
+      "for every method's poses) and the audio-visual offset of PGFace's mouth. Model paths may\n"
       "contain {speaker}. Prints Markdown; --out also writes eval.md, table2.csv, table3.csv.");
   cmd->add_option("--data", o->dataset, "The dataset folder")->required();
   cmd->add_option("--posegan", o->posegan, "PoseGAN model(s), e.g. 'models/posegan-{speaker}.pose'");
@@ -27,6 +28,9 @@ void addEvalCommand(CLI::App& app) {
   cmd->add_option("--fixed-identity", o->fixedFace, "Fixed-identity baseline model (train pgface --fixed-identity)");
   cmd->add_option("--model", o->model, "The morphable model of the coefficients (default: the dataset's)");
   cmd->add_option("--out", *out, "A folder for eval.md and the CSV tables");
+  cmd->add_option("--classifier-epochs", o->classifierEpochs, "Training of Table 4's speaker classifier (0: no Table 4)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
   cmd->callback([o, out] {
     applyGlobalOptions();
     o->seed = globalOptions().seed;

@@ -1,8 +1,9 @@
 # eval: the paper's metrics and checks: the one-class SVM of Table 1 and the
 # speaker-separability check on datasets (libsvm); the learned-model tables
 # come with issue 5.
+find_package(Torch REQUIRED)
 find_library(LIBSVM_LIBRARY svm REQUIRED)
 find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
-add_library(posetalk_eval dataset_checks.cpp model_eval.cpp)
+add_library(posetalk_eval dataset_checks.cpp model_eval.cpp speaker_classifier.cpp)
 target_include_directories(posetalk_eval PRIVATE "${LIBSVM_INCLUDE_DIR}")
-target_link_libraries(posetalk_eval PUBLIC posetalk_data posetalk_motion PRIVATE "${LIBSVM_LIBRARY}" posetalk_warnings)
+target_link_libraries(posetalk_eval PUBLIC posetalk_data posetalk_motion PRIVATE "${LIBSVM_LIBRARY}" ${TORCH_LIBRARIES} posetalk_warnings)

@@ -9,6 +9,7 @@
 #include "src/core/atomic_output.h"
 #include "src/core/error.h"
 #include "src/data/dataset.h"
+#include "src/eval/speaker_classifier.h"
 #include "src/face/builtin_head.h"
 #include "src/face/model_file.h"
 #include "src/motion/pgface.h"
@@ -72,8 +73,19 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
   Eigen::MatrixXd gram;
   std::vector<double> energy, mouth;  // test frames, for the A/V offset
   int jaw = -1;
+  std::unique_ptr<SpeakerClassifier> judge;
+  if (o.classifierEpochs > 0) {
+    ClassifierOptions c;
+    c.window = o.window;
+    c.epochs = o.classifierEpochs;
+    c.seed = o.seed;
+    judge = std::make_unique<SpeakerClassifier>(o.dataset, data, c);
+    report.classifierTrainingAccuracy = judge->trainingAccuracy();
+  }
+  std::map<std::string, std::pair<double, size_t>> confidence;
 
-  for (const DatasetSpeaker& s : data.speakers) {
+  for (size_t speakerIndex = 0; speakerIndex < data.speakers.size(); ++speakerIndex) {
+    const DatasetSpeaker& s = data.speakers[speakerIndex];
     const std::vector<double> pm(s.poses.mean.begin(), s.poses.mean.end()), ps(s.poses.std.begin(), s.poses.std.end());
     const std::vector<double> fm(data.features.mean.begin(), data.features.mean.end()),
         fs(data.features.std.begin(), data.features.std.end());
@@ -106,9 +118,24 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
       const NpyArray nf = normalized(a.features, fm, fs), np = normalized(a.poses, pm, ps);
       for (size_t b = 0; b + o.window <= c->frames; b += o.window, ++windowIndex) {
         const std::vector<float> truth = rows(np, b, o.window).data;
-        pose["Mean"].add(meanPoseBaseline(o.window), truth);
-        pose["Random"].add(randomPoseBaseline(corpus, o.window, o.seed ^ (windowIndex * 7919 + std::hash<std::string>()(s.name))), truth);
-        pose["NN"].add(nearestNeighbourPoses(corpus, rows(nf, b, o.window)), truth);
+        // Table 2's losses, and Table 4's confidence in the true speaker.
+        auto score = [&](const std::string& method, const std::vector<float>& fake) {
+          if (method != "Real") pose[method].add(fake, truth);
+          if (!judge) return;
+          std::vector<HeadPose> poses;
+          for (size_t t = 0; t < o.window; ++t) {
+            std::array<float, 6> v;
+            std::copy_n(&fake[t * 6], 6, v.begin());
+            poses.push_back(s.poses.denormalize(v));
+          }
+          auto& [sum, n] = confidence[method];
+          sum += judge->probabilities(poses)[speakerIndex];
+          ++n;
+        };
+        score("Real", truth);
+        score("Mean", meanPoseBaseline(o.window));
+        score("Random", randomPoseBaseline(corpus, o.window, o.seed ^ (windowIndex * 7919 + std::hash<std::string>()(s.name))));
+        score("NN", nearestNeighbourPoses(corpus, rows(nf, b, o.window)));
         std::array<float, 6> start;
         std::copy_n(&a.poses.data[b * 6], 6, start.begin());
         const HeadPose p0 = fromArray(start);
@@ -120,7 +147,7 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
             const auto v = s.poses.normalize(h);
             fake.insert(fake.end(), v.begin(), v.end());
           }
-          pose[name].add(fake, truth);
+          score(name, fake);
         }
       }
       // Table 3 and the A/V offset on every test frame, from the true poses.
@@ -151,6 +178,12 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
     if (!pose.count(m)) continue;
     const Sums& x = pose[m];
     report.table2.push_back({m, x.pose / double(x.n), x.motion / double(x.n), x.n});
+  }
+  for (const std::string& m : {std::string("Real"), std::string("Mean"), std::string("Random"), std::string("NN"),
+                               std::string("CNN"), std::string("PoseGAN")}) {
+    if (confidence.count(m)) {
+      report.table4.push_back({m, confidence[m].first / double(confidence[m].second), confidence[m].second});
+    }
   }
   const char* faceNames[2] = {"Fixed identity", "PGFace"};
   for (int f = 0; f < 2; ++f) {
@@ -189,6 +222,13 @@ std::string evalMarkdown(const ModelEvalReport& r) {
     md += "| method | L_shape | L_s-motion | frames |\n|---|---|---|---|\n";
     for (const FaceScore& f : r.table3) md += fmt::format("| {} | {:.3f} | {:.4f} | {} |\n", f.method, f.shape, f.motion, f.frames);
   }
+  if (!r.table4.empty()) {
+    md += fmt::format("\nTable 4: the speaker classifier's confidence in the true speaker (its accuracy on the "
+                      "training windows: {:.3f})\n\n",
+                      r.classifierTrainingAccuracy);
+    md += "| method | confidence | windows |\n|---|---|---|\n";
+    for (const ConfidenceScore& c : r.table4) md += fmt::format("| {} | {:.3f} | {} |\n", c.method, c.confidence, c.windows);
+  }
   if (r.hasOffset) {
     md += fmt::format("\nAudio-visual offset (PGFace's jaw opening vs speech energy): {} frames (correlation {:.2f})\n",
                       r.avOffset, r.avCorrelation);
@@ -198,6 +238,9 @@ std::string evalMarkdown(const ModelEvalReport& r) {
 
 void writeEvalCsv(const ModelEvalReport& r, const std::string& dir) {
   std::string t2 = "method,L_pose,L_p_motion,windows\n", t3 = "method,L_shape,L_s_motion,frames\n";
+  std::string t4 = "method,true_speaker_confidence,windows\n";
+  for (const ConfidenceScore& c : r.table4) t4 += fmt::format("{},{:.6f},{}\n", c.method, c.confidence, c.windows);
+  writeFileAtomically((std::filesystem::path(dir) / "table4.csv").string(), t4);
   for (const PoseScore& p : r.table2) t2 += fmt::format("{},{:.6f},{:.6f},{}\n", p.method, p.pose, p.motion, p.windows);
   for (const FaceScore& f : r.table3) t3 += fmt::format("{},{:.6f},{:.6f},{}\n", f.method, f.shape, f.motion, f.frames);
   writeFileAtomically((std::filesystem::path(dir) / "table2.csv").string(), t2);

@@ -6,6 +6,10 @@
 //   Table 3: L_shape and L_s-motion (mm^2 on the model's vertices, lower
 //            face x10) for the fixed-identity baseline and PGFace, given the
 //            true poses.
+//   Table 4: a CNN trained on the training clips to name the speaker from
+//            256 frames of pose motion gives, for every method's output on
+//            the test windows, its confidence in the true speaker ("Real" is
+//            the tracked test motion itself).
 //   The audio-visual offset: the lag (frames) at which PGFace's mouth
 //   opening correlates best with the speech's energy (0 = in sync).
 // Model paths may contain "{speaker}" for per-speaker models.
@@ -23,6 +27,7 @@ struct ModelEvalOptions {
   std::string model;             // the morphable model ("" = the dataset's)
   size_t window = 256;
   uint64_t seed = 0;
+  int classifierEpochs = 15;  // Table 4's judge; 0 skips Table 4
 };
 
 struct PoseScore {
@@ -35,8 +40,15 @@ struct FaceScore {
   double shape = 0, motion = 0;
   size_t frames = 0;
 };
+struct ConfidenceScore {
+  std::string method;
+  double confidence = 0;  // mean P(true speaker) from the classifier
+  size_t windows = 0;
+};
 struct ModelEvalReport {
   std::vector<PoseScore> table2;
+  std::vector<ConfidenceScore> table4;
+  double classifierTrainingAccuracy = 0;
   std::vector<FaceScore> table3;
   bool hasOffset = false;
   int avOffset = 0;
@@ -45,7 +57,7 @@ struct ModelEvalReport {
 
 ModelEvalReport evaluateModels(const ModelEvalOptions& options);
 std::string evalMarkdown(const ModelEvalReport& report);
-// table2.csv and table3.csv
+// eval.md, table2.csv, table3.csv, table4.csv
 void writeEvalCsv(const ModelEvalReport& report, const std::string& dir);
 
 }  // namespace posetalk
