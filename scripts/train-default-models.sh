@@ -3,7 +3,8 @@
 # nothing but this machine, reproducibly (seed 0, 2 threads: the same bytes
 # on the same machine kind): the five built-in synthetic speakers, PoseGAN
 # pretrained on all of them and fine-tuned to each (the paper's
-# personalization), and PGFace on all of them.
+# personalization; the pretrained one is shipped too, for `posetalk
+# finetune` to a new person), and PGFace on all of them.
 #
 #   scripts/train-default-models.sh        # after building; ~15 minutes on 2 cores
 set -eu
@@ -13,10 +14,10 @@ OUT=${OUT:-models}
 THREADS=${THREADS:-2}
 mkdir -p "$WORK" "$OUT"
 "$POSETALK" dataset synth -o "$WORK/speakers" --speakers 5 --minutes 10 --seed 0 --force
-"$POSETALK" train posegan --data "$WORK/speakers" -o "$WORK/posegan-all.pose" --epochs 30 --stride 10 \
+"$POSETALK" train posegan --data "$WORK/speakers" -o "$OUT/posegan-pretrained.pose" --epochs 30 --stride 10 \
   --seed 0 --threads "$THREADS"
 for speaker in ada boris chen dana emil; do
-  "$POSETALK" train posegan --data "$WORK/speakers" --speaker "$speaker" --init "$WORK/posegan-all.pose" \
+  "$POSETALK" train posegan --data "$WORK/speakers" --speaker "$speaker" --init "$OUT/posegan-pretrained.pose" \
     -o "$OUT/posegan-$speaker.pose" --epochs 20 --batch 16 --stride 10 --seed 0 --threads "$THREADS"
 done
 "$POSETALK" train pgface --data "$WORK/speakers" -o "$OUT/pgface.face" --epochs 20 --stride 3 --seed 0 --threads "$THREADS"

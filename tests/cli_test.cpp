@@ -161,7 +161,7 @@ TEST(Cli, EverySubcommandHasHelp) {
 }
 
 TEST(Cli, UnbuiltCommandsSaySoAndFail) {
-  for (std::string cmd : {"train vid2vid", "finetune", "figures"}) {
+  for (std::string cmd : {"train vid2vid", "figures"}) {
     test::CommandResult r = test::posetalk(cmd + " --anything");
     EXPECT_NE(r.exitCode, 0) << cmd;
     ASSERT_EQ(r.errLines().size(), 1u) << r.err;

@@ -307,3 +307,31 @@ TEST(ModelEval, TablesTwoAndThreeOnTheTestSplit) {
 
 }  // namespace
 }  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+TEST(FinetuneCli, PersonalizesBothNetworksToOneSpeaker) {
+  test::ScratchDir dir;
+  trainPoseGan(tiny(dir / "all.pose"), {});
+  trainPgFace(tinyFace(dir / "all.face"), {});
+  const auto r = test::posetalk("finetune --data " + quote(dataset()) + " --speaker boris --pose-init " +
+                                quote(dir / "all.pose") + " --face-init " + quote(dir / "all.face") + " -o " +
+                                quote(dir / "boris") + " --epochs 2 --threads 1 -q");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const PoseGenerator pose(dir / "boris/posegan-boris.pose");
+  ASSERT_EQ(pose.info().speakers.size(), 1u);
+  EXPECT_EQ(pose.info().speakers[0].name, "boris");
+  EXPECT_EQ(pose.info().config.window, 32);  // the pretrained network's shape
+  EXPECT_NE(test::readFile(dir / "boris/posegan-boris.pose"), test::readFile(dir / "all.pose"));
+  const FaceGenerator face(dir / "boris/pgface-boris.face");
+  EXPECT_EQ(face.info().speakers.size(), 1u);
+  const auto bad = test::posetalk("finetune --data " + quote(dataset()) + " --speaker nobody --pose-init " +
+                                  quote(dir / "all.pose") + " --face-init " + quote(dir / "all.face") + " -o " +
+                                  quote(dir / "x") + " -q");
+  EXPECT_EQ(bad.exitCode, 1);
+  EXPECT_NE(bad.err.find("--speaker nobody: not in dataset"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace posetalk

@@ -19,8 +19,6 @@ struct Planned {
 
 constexpr Planned kPlanned[] = {
     {"train", "vid2vid", "Train the image-to-image generator on a speaker's video", "learning, issue 6"},
-    {nullptr, "finetune", "Personalize PoseGAN and PGFace to a new speaker from minutes of video",
-     "learning, issue 5"},
     {nullptr, "figures", "Make the paper's figures from evaluation results", "evaluation, issue 5"},
 };
 
@@ -57,6 +55,7 @@ void addPlannedCommands(CLI::App& app) {
   addTrainCommands(*train);
   addPredictCommand(app);
   addEvalCommand(app);
+  addFinetuneCommand(app);
   dataset->require_subcommand(1);
   train->require_subcommand(1);
   model->require_subcommand(1);

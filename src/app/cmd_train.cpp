@@ -115,6 +115,67 @@ void addTrainCommands(CLI::App& train) {
   });
 }
 
+void addFinetuneCommand(CLI::App& app) {
+  struct Options {
+    std::string dataset, speaker, poseInit, faceInit, output;
+    int epochs = 20, batch = 16;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "finetune",
+      "Personalize both networks to a new speaker from a few minutes of their data (the paper's\n"
+      "recipe: 20 epochs, batch 16), starting from models pretrained on everyone. Writes\n"
+      "OUT/posegan-NAME.pose and OUT/pgface-NAME.face, usable with synth --pose-model/--face-model.");
+  cmd->add_option("--data", o->dataset, "A dataset holding the speaker")->required();
+  cmd->add_option("--speaker", o->speaker, "The speaker to personalize to")->required();
+  cmd->add_option("--pose-init", o->poseInit, "The pretrained PoseGAN")->required();
+  cmd->add_option("--face-init", o->faceInit, "The pretrained PGFace")->required();
+  cmd->add_option("-o,--output", o->output, "The folder for the two models")->required();
+  cmd->add_option("--epochs", o->epochs, "Epochs of each fine-tuning")->check(CLI::Range(1, 10000))->capture_default_str();
+  cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 4096))->capture_default_str();
+  cmd->callback([o] {
+    applyGlobalOptions();
+    std::filesystem::create_directories(o->output);
+    PoseTrainOptions pose;
+    pose.dataset = o->dataset;
+    pose.speakers = {o->speaker};
+    pose.init = o->poseInit;
+    pose.output = (std::filesystem::path(o->output) / ("posegan-" + o->speaker + ".pose")).string();
+    pose.epochs = o->epochs;
+    pose.batch = o->batch;
+    pose.seed = globalOptions().seed;
+    pose.threads = globalOptions().threads;
+    {
+      // The pretrained network's shape.
+      const PoseGenerator base(o->poseInit);
+      pose.config = base.info().config;
+    }
+    FaceTrainOptions face;
+    face.dataset = o->dataset;
+    face.speakers = {o->speaker};
+    face.init = o->faceInit;
+    face.output = (std::filesystem::path(o->output) / ("pgface-" + o->speaker + ".face")).string();
+    face.epochs = o->epochs;
+    face.batch = o->batch;
+    face.seed = globalOptions().seed;
+    face.threads = globalOptions().threads;
+    {
+      const FaceGenerator base(o->faceInit);
+      face.config = base.info().config;
+      face.lowerFaceWeight = base.info().lowerFaceWeight;
+    }
+    {
+      ProgressBar bar("finetune posegan", 0, "steps", true);
+      trainPoseGan(pose, reporter(bar, pose.output));
+    }
+    {
+      ProgressBar bar("finetune pgface", 0, "steps", true);
+      trainPgFace(face, reporter(bar, face.output));
+    }
+    if (!ProgressBar::quiet()) std::fprintf(stderr, "wrote %s and %s\n", pose.output.c_str(), face.output.c_str());
+  });
+}
+
 void addPredictCommand(CLI::App& app) {
   struct Options {
     std::string audio, model, faceModel, speaker, output;

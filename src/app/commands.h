@@ -33,6 +33,7 @@ void addDatasetCommands(CLI::App& dataset);
 void addTrainCommands(CLI::App& train);
 void addPredictCommand(CLI::App& app);
 void addEvalCommand(CLI::App& app);
+void addFinetuneCommand(CLI::App& app);
 // model info, model import (under the "model" command made by addPlannedCommands).
 void addModelCommands(CLI::App& model);
 // If argv runs a planned command (not --help), the one-line error to print;

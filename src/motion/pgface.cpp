@@ -194,7 +194,7 @@ FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(co
   info.featureMean = data.features.mean, info.featureStd = data.features.std;
   info.lowerFaceWeight = o.lowerFaceWeight;
   info.createdBy = "posetalk " POSETALK_VERSION;
-  info.dataset = fs::absolute(o.dataset).string();
+  info.dataset = fs::weakly_canonical(o.dataset).filename().string();  // its name: model files do not depend on where it lives
 
   torchutil::setThreads(o.threads);
   torch::manual_seed(o.seed);

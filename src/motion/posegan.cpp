@@ -197,7 +197,7 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   info.fpsNum = data.fpsNum, info.fpsDen = data.fpsDen;
   info.featureMean = data.features.mean, info.featureStd = data.features.std;
   info.createdBy = "posetalk " POSETALK_VERSION;
-  info.dataset = fs::absolute(o.dataset).string();
+  info.dataset = fs::weakly_canonical(o.dataset).filename().string();  // its name: model files do not depend on where it lives
 
   torchutil::setThreads(o.threads);
   torch::manual_seed(o.seed);
