@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_common.h"
 #include "src/audio/resample.h"
 #include "src/audio/speech_features.h"
 #include "src/core/random.h"
@@ -24,13 +25,7 @@
 
 using namespace posetalk;
 
-namespace {
-
-double seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-}  // namespace
+using bench::secondsSince;
 
 int main(int argc, char** argv) {
   double minutes = 10;
@@ -51,7 +46,7 @@ int main(int argc, char** argv) {
   for (int k = 0; k < 40; ++k) texts.push_back(randomSentence(random));
   auto t0 = std::chrono::steady_clock::now();
   const std::vector<Speech> batch = synthesizeSpeechBatch(texts, {});
-  const double speakSeconds = seconds(t0);
+  const double speakSeconds = secondsSince(t0);
   std::vector<float> audio;
   for (const Speech& s : batch) audio.insert(audio.end(), s.samples.begin(), s.samples.end());
   const double spoken = double(audio.size()) / batch[0].sampleRate;
@@ -64,7 +59,7 @@ int main(int argc, char** argv) {
   for (int r = 0; r < 3; ++r) {
     t0 = std::chrono::steady_clock::now();
     frames = speechFeatures(pcm, 30, 1).rows();
-    features = std::min(features, seconds(t0));
+    features = std::min(features, secondsSince(t0));
   }
   // The bare FFTs: 3 windows (t, t +- 20 ms) of 400 samples, padded to 512, per frame.
   std::vector<float> in(512, 0.0f);
@@ -78,7 +73,7 @@ int main(int argc, char** argv) {
       std::copy_n(pcm.data() + at, 400, in.data());
       fftwf_execute(plan);
     }
-    fft = std::min(fft, seconds(t0));
+    fft = std::min(fft, secondsSince(t0));
   }
   fftwf_destroy_plan(plan);
   std::printf("features, 60 s of audio (%zu frames at 30 fps): %.3f s (target < 0.5 s); bare FFTs %.3f s, ratio %.1fx\n",
@@ -93,7 +88,7 @@ int main(int argc, char** argv) {
   const std::string dir = (std::filesystem::temp_directory_path() / ("bench_dataset_" + std::to_string(getpid()))).string();
   t0 = std::chrono::steady_clock::now();
   const DatasetInfo info = buildSyntheticDataset(dir, model, "builtin", o, false, {});
-  const double synth = seconds(t0);
+  const double synth = secondsSince(t0);
   double made = 0;
   for (const DatasetSpeaker& s : info.speakers) {
     for (const DatasetClip& c : s.clips) made += double(c.frames) / info.fps();

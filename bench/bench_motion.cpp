@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <string>
 
+#include "bench/bench_common.h"
 #include "src/audio/speech_features.h"
 #include "src/data/synthetic_dataset.h"
 #include "src/face/builtin_head.h"
@@ -21,13 +22,7 @@
 
 using namespace posetalk;
 
-namespace {
-
-double seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-}  // namespace
+using bench::secondsSince;
 
 int main(int argc, char** argv) {
   int threads = 2;
@@ -52,7 +47,7 @@ int main(int argc, char** argv) {
   pcm.resize(60 * 16000);
   auto t0 = std::chrono::steady_clock::now();
   const NpyArray features = speechFeatures(pcm, 30, 1);
-  const double featureTime = seconds(t0);
+  const double featureTime = secondsSince(t0);
 
   const PoseGenerator pose(models + "/posegan-ada.pose");
   const FaceGenerator face(models + "/pgface.face");
@@ -61,7 +56,7 @@ int main(int argc, char** argv) {
     t0 = std::chrono::steady_clock::now();
     const std::vector<HeadPose> poses = pose.generate(features, "ada");
     const NpyArray coefficients = face.generate(features, poses, "ada");
-    best = std::min(best, seconds(t0));
+    best = std::min(best, secondsSince(t0));
   }
   std::printf("inference, 60 s of speech (%zu frames): poses + coefficients %.3f s (target < 2 s); "
               "speech features %.3f s, ratio %.2fx\n",
@@ -84,7 +79,7 @@ int main(int argc, char** argv) {
   double stepTime = 0;
   trainPoseGan(p, [&](const TrainProgress& r) {
     if (r.validationLoss < 0 && ++steps == 1) t0 = std::chrono::steady_clock::now();  // the first step warms up
-    if (r.validationLoss < 0 && r.step == r.steps) stepTime = seconds(t0);
+    if (r.validationLoss < 0 && r.step == r.steps) stepTime = secondsSince(t0);
   });
   const double ganRate = double(p.batch) * double(steps - 1) / stepTime;
   FaceTrainOptions f;
@@ -96,7 +91,7 @@ int main(int argc, char** argv) {
   steps = 0;
   trainPgFace(f, [&](const TrainProgress& r) {
     if (r.validationLoss < 0 && ++steps == 1) t0 = std::chrono::steady_clock::now();
-    if (r.validationLoss < 0 && r.step == r.steps) stepTime = seconds(t0);
+    if (r.validationLoss < 0 && r.step == r.steps) stepTime = secondsSince(t0);
   });
   const double faceRate = double(f.batch) * double(steps - 1) / stepTime;
   std::printf("training on %d threads: PoseGAN %.0f windows/s (256 frames, batch 64, G + D steps); "

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "bench/bench_common.h"
 #include "renderer/renderer.h"
 #include "renderer/scene.h"
 #include "src/app/head_rendering.h"
@@ -20,13 +21,7 @@
 
 using namespace posetalk;
 
-namespace {
-
-double seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-}  // namespace
+using bench::secondsSince;
 
 int main(int argc, char** argv) {
   int frames = 60, size = 512, threads = 0;
@@ -55,10 +50,10 @@ int main(int argc, char** argv) {
     const int reps = 200;
     const auto t0 = std::chrono::steady_clock::now();
     for (int r = 0; r < reps; ++r) model.evaluate(idr.data(), exr.data(), vertices.data());
-    const double all = 1000 * seconds(t0) / reps;
+    const double all = 1000 * secondsSince(t0) / reps;
     const auto t1 = std::chrono::steady_clock::now();
     for (int r = 0; r < reps; ++r) model.evaluateExpression(neutral.data(), exr.data(), vertices.data());
-    const double spans = 1000 * seconds(t1) / reps;
+    const double spans = 1000 * secondsSince(t1) / reps;
     MorphableModel dense = model;
     dense.expressionSpans.clear();
     const auto t2 = std::chrono::steady_clock::now();
@@ -66,7 +61,7 @@ int main(int argc, char** argv) {
     std::printf("morphable model, %d vertices: all %d modes dense %.3f ms; per frame (identity cached), %d expression "
                 "modes: %.3f ms by spans vs %.3f ms dense\n",
                 model.vertexCount(), model.identityCount() + model.expressionCount(), all, model.expressionCount(),
-                spans, 1000 * seconds(t2) / reps);
+                spans, 1000 * secondsSince(t2) / reps);
   }
 
   std::printf("renderer: %dx%d, built-in head (%d triangles) deforming every frame, default scene lights\n", size, size,
@@ -90,10 +85,10 @@ int main(int argc, char** argv) {
       renderer.setHead(vertices.data(), poseToTransform(pose));
       const auto r0 = std::chrono::steady_clock::now();
       renderer.render(uint32_t(f), fb);
-      renderTime += seconds(r0);
+      renderTime += secondsSince(r0);
       rays += renderer.lastRayCount();
     }
-    const double total = seconds(t0);
+    const double total = secondsSince(t0);
     if (spp == 1) raw = renderer.rawIntersectRaysPerSecond(20);
     std::printf("  %d spp: %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms), %.1f Mrays/s\n", spp,
                 frames / total, 1000 * total / frames, 1000 * renderTime / frames, rays / renderTime / 1e6);
