@@ -82,7 +82,7 @@ void addSynth(CLI::App& dataset) {
     s.jitter = !o->noJitter;
     s.seed = globalOptions().seed;
     s.fpsNum = fps.num, s.fpsDen = fps.den;
-    const MorphableModel model = o->model == "builtin" ? makeBuiltinHead() : loadModel(o->model);
+    const MorphableModel model = loadModelNamed(o->model);
     ProgressBar bar("dataset synth", int64_t(o->minutes * 60 * double(s.speakers.size())), "s of speech", true);
     const DatasetInfo info = buildSyntheticDataset(o->output, model, o->model, s, o->force,
                                                    [&](double done, double) { bar.update(int64_t(done)); });

@@ -17,7 +17,7 @@ void addSceneOptions(CLI::App& cmd, HeadVideoOptions& o) {
 
 HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options.scene, options.overrides)) {
   if (!options.model.empty()) scene_.model = options.model;
-  model_ = scene_.model == "builtin" ? makeBuiltinHead() : loadModel(scene_.model);
+  model_ = loadModelNamed(scene_.model);
   const GlobalOptions& g = globalOptions();
   scene_.render.threads = g.threads;
   if (g.seedGiven) scene_.render.seed = g.seed;

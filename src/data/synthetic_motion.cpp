@@ -19,13 +19,7 @@ std::vector<std::pair<double, double>> speechIntervals(const std::vector<SpeechE
   std::vector<std::pair<double, double>> out;
   for (size_t i = 0; i < events.size(); ++i) {
     if (events[i].kind != SpeechEvent::Phoneme || isPausePhoneme(events[i].phoneme)) continue;
-    double until = events[i].seconds + 0.08;
-    for (size_t k = i + 1; k < events.size(); ++k) {
-      if (events[k].kind == SpeechEvent::Phoneme || events[k].kind == SpeechEvent::ClauseEnd) {
-        until = events[k].seconds;
-        break;
-      }
-    }
+    const double until = phonemeEnd(events, i, events[i].seconds + 0.08);
     if (!out.empty() && events[i].seconds - out.back().second < 0.15) {
       out.back().second = std::max(out.back().second, until);
     } else {
@@ -70,13 +64,7 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
       const SpeechEvent& e = events[i];
       if (e.kind == SpeechEvent::WordStart || e.kind == SpeechEvent::ClauseEnd) closeWord();
       if (e.kind != SpeechEvent::Phoneme || !isVowelPhoneme(e.phoneme)) continue;
-      double until = e.seconds + 0.05;
-      for (size_t k = i + 1; k < events.size(); ++k) {
-        if (events[k].kind == SpeechEvent::Phoneme || events[k].kind == SpeechEvent::ClauseEnd) {
-          until = events[k].seconds;
-          break;
-        }
-      }
+      const double until = phonemeEnd(events, i, e.seconds + 0.05);
       const double duration = until - e.seconds;
       const double loudness = std::pow(10.0, feature(frameAt(0.5 * (e.seconds + until)), kEnergy) / 20.0);
       if (duration >= 0.07 && duration * loudness > bestScore) bestScore = duration * loudness, bestTime = e.seconds;

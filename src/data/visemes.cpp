@@ -94,6 +94,13 @@ void addVowel(std::vector<Segment>& out, const std::string& v, double a, double 
 
 }  // namespace
 
+double phonemeEnd(const std::vector<SpeechEvent>& events, size_t i, double otherwise) {
+  for (size_t k = i + 1; k < events.size(); ++k) {
+    if (events[k].kind == SpeechEvent::Phoneme || events[k].kind == SpeechEvent::ClauseEnd) return events[k].seconds;
+  }
+  return otherwise;
+}
+
 bool isPausePhoneme(const std::string& p) { return p.empty() || p[0] == '_'; }
 
 bool isVowelPhoneme(const std::string& p) {
@@ -107,13 +114,7 @@ std::vector<float> visemeCoefficients(const std::vector<SpeechEvent>& events, do
   std::vector<Segment> segments;
   for (size_t i = 0; i < events.size(); ++i) {
     if (events[i].kind != SpeechEvent::Phoneme) continue;
-    double until = end;
-    for (size_t k = i + 1; k < events.size(); ++k) {
-      if (events[k].kind == SpeechEvent::Phoneme || events[k].kind == SpeechEvent::ClauseEnd) {
-        until = events[k].seconds;
-        break;
-      }
-    }
+    const double until = phonemeEnd(events, i, end);
     const double a = events[i].seconds, b = std::max(until, a + 0.01);
     const std::string& p = events[i].phoneme;
     if (isPausePhoneme(p)) {

@@ -25,6 +25,8 @@ std::vector<float> visemeCoefficients(const std::vector<SpeechEvent>& events, do
 
 // Whether an espeak-ng phoneme mnemonic is a vowel (the syllable nuclei).
 bool isVowelPhoneme(const std::string& mnemonic);
+// When phoneme event i ends: at the next phoneme or clause end, else `otherwise`.
+double phonemeEnd(const std::vector<SpeechEvent>& events, size_t i, double otherwise);
 bool isPausePhoneme(const std::string& mnemonic);
 
 }  // namespace posetalk

@@ -87,7 +87,8 @@ svm_parameter baseParameters(int type, double gamma) {
   return p;
 }
 
-double pearson(const float* a, size_t strideA, const float* b, size_t strideB, size_t n) {
+template <typename T>
+double pearson(const T* a, size_t strideA, const T* b, size_t strideB, size_t n) {
   double ma = 0, mb = 0;
   for (size_t i = 0; i < n; ++i) ma += a[i * strideA], mb += b[i * strideB];
   ma /= double(n), mb /= double(n);
@@ -124,11 +125,10 @@ std::vector<float> motionFeatures(const NpyArray& poses, size_t begin, size_t n,
   for (size_t d = 0; d < 6; ++d) f.push_back(float(std::log(spread(p, n, d) + 1e-3)));
   for (size_t d = 0; d < 6; ++d) f.push_back(float(std::log(spread(v, n - 1, d) + 1e-3)));
   for (size_t d = 0; d < 6; ++d) f.push_back(float(std::log(spread(acc, n - 2, d) + 1e-3)));
-  std::vector<float> vv(v.begin(), v.end()), pp(p.begin(), p.end());
-  f.push_back(float(pearson(&vv[0], 6, &vv[1], 6, n - 1)));  // pitch-yaw velocity
-  f.push_back(float(pearson(&vv[1], 6, &vv[2], 6, n - 1)));  // yaw-roll
-  f.push_back(float(pearson(&vv[0], 6, &vv[2], 6, n - 1)));  // pitch-roll
-  f.push_back(float(pearson(&pp[1], 6, &pp[2], 6, n)));      // yaw-roll posture
+  f.push_back(float(pearson(&v[0], 6, &v[1], 6, n - 1)));  // pitch-yaw velocity
+  f.push_back(float(pearson(&v[1], 6, &v[2], 6, n - 1)));  // yaw-roll
+  f.push_back(float(pearson(&v[0], 6, &v[2], 6, n - 1)));  // pitch-roll
+  f.push_back(float(pearson(&p[1], 6, &p[2], 6, n)));      // yaw-roll posture
   // Where the angular velocity's energy lies: < 1, 1-2.5, 2.5-5, > 5 Hz.
   const size_t m = n - 1;
   for (size_t d = 0; d < 3; ++d) {

@@ -8,10 +8,9 @@
 
 #include "src/core/atomic_output.h"
 #include "src/core/error.h"
+#include "src/core/random.h"
 #include "src/data/dataset.h"
 #include "src/eval/speaker_classifier.h"
-#include "src/face/builtin_head.h"
-#include "src/face/model_file.h"
 #include "src/motion/pgface.h"
 #include "src/motion/pose_baselines.h"
 #include "src/motion/posegan.h"
@@ -54,11 +53,6 @@ struct Sums {
   }
 };
 
-MorphableModel morphableModelFor(const std::string& name, const std::string& dataset) {
-  if (name == "builtin") return makeBuiltinHead();
-  if (std::filesystem::exists(name)) return loadModel(name);
-  fail("dataset {}: its coefficients drive the morphable model \"{}\"; give it as --model FILE.ptm", dataset, name);
-}
 
 }  // namespace
 
@@ -107,7 +101,7 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
     if (!o.fixedFace.empty()) faces[0] = std::make_unique<FaceGenerator>(forSpeaker(o.fixedFace, s.name));
     if (!o.pgface.empty()) faces[1] = std::make_unique<FaceGenerator>(forSpeaker(o.pgface, s.name));
     if ((faces[0] || faces[1]) && !model) {
-      model = std::make_unique<MorphableModel>(morphableModelFor(o.model.empty() ? data.model : o.model, o.dataset));
+      model = std::make_unique<MorphableModel>(datasetMorphableModel(o.model.empty() ? data.model : o.model, o.dataset));
       gram = shapeLossGram(*model, faces[1] ? faces[1]->info().lowerFaceWeight : faces[0]->info().lowerFaceWeight);
       const auto it = std::find(model->expressionNames.begin(), model->expressionNames.end(), "jawOpen");
       if (it != model->expressionNames.end()) jaw = int(it - model->expressionNames.begin());
@@ -134,7 +128,7 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
         };
         score("Real", truth);
         score("Mean", meanPoseBaseline(o.window));
-        score("Random", randomPoseBaseline(corpus, o.window, o.seed ^ (windowIndex * 7919 + std::hash<std::string>()(s.name))));
+        score("Random", randomPoseBaseline(corpus, o.window, mix64(o.seed ^ hashString(s.name)) + windowIndex));
         score("NN", nearestNeighbourPoses(corpus, rows(nf, b, o.window)));
         std::array<float, 6> start;
         std::copy_n(&a.poses.data[b * 6], 6, start.begin());

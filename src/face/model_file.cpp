@@ -1,5 +1,7 @@
 #include "src/face/model_file.h"
 
+#include "src/face/builtin_head.h"
+
 #include <nlohmann/json.hpp>
 #include <sys/stat.h>
 
@@ -166,6 +168,10 @@ MorphableModel loadModel(const std::string& path) {
   m.validate(path);
   m.buildExpressionSpans();
   return m;
+}
+
+MorphableModel loadModelNamed(const std::string& name) {
+  return name == "builtin" ? makeBuiltinHead() : loadModel(name);
 }
 
 }  // namespace posetalk

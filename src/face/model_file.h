@@ -20,5 +20,7 @@ constexpr uint32_t kModelFileVersion = 1;
 
 void saveModel(const MorphableModel& model, const std::string& path);
 MorphableModel loadModel(const std::string& path);
+// "builtin" (the generated head) or a .ptm file.
+MorphableModel loadModelNamed(const std::string& name);
 
 }  // namespace posetalk

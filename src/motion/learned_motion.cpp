@@ -33,13 +33,12 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
     fail("--speaker {}: --pose-model {} knows {}", o.speaker, o.poseModel, known);
   }
   const NpyArray features = speechFeatures(o.audio, pi.fpsNum, pi.fpsDen);
-  std::vector<HeadPose> poses =
-      o.meanPose ? std::vector<HeadPose>(features.rows(), fromArray([&] {
-                     std::array<float, 6> v;
-                     for (size_t k = 0; k < 6; ++k) v[k] = float(speaker->poses.mean[k]);
-                     return v;
-                   }()))
-                 : pose.generate(features, o.speaker);
+  std::vector<HeadPose> poses;
+  if (o.meanPose) {
+    poses.assign(features.rows(), speaker->poses.denormalize({0, 0, 0, 0, 0, 0}));
+  } else {
+    poses = pose.generate(features, o.speaker);
+  }
   const NpyArray coefficients = face.generate(features, poses, o.speaker);
 
   // To the video's rate.

@@ -5,7 +5,6 @@
 #include <filesystem>
 
 #include "src/data/dataset.h"
-#include "src/face/builtin_head.h"
 #include "src/face/model_file.h"
 #include "src/motion/torch_common.h"
 
@@ -98,10 +97,6 @@ torch::Tensor padContext(const torch::Tensor& audio, int context) {
                      audio.narrow(1, t - 1, 1).expand({-1, context - 1 - kBefore})}, 1).contiguous();
 }
 
-torch::Tensor poseColumns(const NpyArray& poses, const PoseNormalization& n) {
-  return torchutil::normalizedColumns(poses, std::vector<float>(n.mean.begin(), n.mean.end()),
-                                      std::vector<float>(n.std.begin(), n.std.end()));
-}
 
 struct Sample {
   size_t clip;
@@ -145,14 +140,16 @@ torch::Tensor faceLoss(const torch::Tensor& predicted, const torch::Tensor& targ
   return mu1 * shape + mu2 * motion;
 }
 
-MorphableModel loadMorphableModel(const std::string& name, const std::string& dataset) {
-  if (name == "builtin") return makeBuiltinHead();
-  if (fs::path(name).extension() == ".ptm" && fs::exists(name)) return loadModel(name);
-  fail("dataset {}: its coefficients drive the morphable model \"{}\"; give that model as --model FILE.ptm "
-       "(posetalk model import makes one)", dataset, name);
-}
 
 }  // namespace
+
+MorphableModel datasetMorphableModel(const std::string& name, const std::string& dataset) {
+  if (name != "builtin" && !(fs::path(name).extension() == ".ptm" && fs::exists(name))) {
+    fail("dataset {}: its coefficients drive the morphable model \"{}\"; give that model as --model FILE.ptm "
+         "(posetalk model import makes one)", dataset, name);
+  }
+  return loadModelNamed(name);
+}
 
 const FaceModelSpeaker* FaceModelInfo::speaker(const std::string& name) const {
   for (const FaceModelSpeaker& s : speakers) {
@@ -177,7 +174,7 @@ Eigen::MatrixXd shapeLossGram(const MorphableModel& model, double lowerFaceWeigh
 FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(const TrainProgress&)>& progress) {
   const DatasetInfo data = readDataset(o.dataset);
   if (o.output.empty()) fail("-o: give the model file to write");
-  const MorphableModel model = loadMorphableModel(o.model.empty() ? data.model : o.model, o.dataset);
+  const MorphableModel model = datasetMorphableModel(o.model.empty() ? data.model : o.model, o.dataset);
   if (model.identityCount() != data.identityDims || model.expressionCount() != data.expressionDims) {
     fail("--model: has {} identity + {} expression modes, dataset {} has {} + {}", model.identityCount(),
          model.expressionCount(), o.dataset, data.identityDims, data.expressionDims);
@@ -234,7 +231,7 @@ FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(co
               .t()
               .contiguous();
       clips.push_back({padContext(torchutil::normalizedColumns(a.features, info.featureMean, info.featureStd), info.config.context),
-                       poseColumns(a.poses, s->poses), coefficients, nullptr});
+                       torchutil::normalizedPoses(a.poses, s->poses), coefficients, nullptr});
       const bool isTrain = c.split == Split::Train;
       for (int64_t t = 1; t < int64_t(c.frames); t += isTrain ? o.stride : 8) {
         (isTrain ? train : validation).push_back({clips.size() - 1, t});
@@ -377,7 +374,7 @@ NpyArray FaceGenerator::generate(const NpyArray& features, const std::vector<Hea
     const auto v = toArray(p);
     poseRows.data.insert(poseRows.data.end(), v.begin(), v.end());
   }
-  const torch::Tensor pose = poseColumns(poseRows, s->poses).t().contiguous();  // [T, 6]
+  const torch::Tensor pose = torchutil::normalizedPoses(poseRows, s->poses).t().contiguous();  // [T, 6]
   const torch::Tensor identity = torch::tensor(s->identity).unsqueeze(0);
   for (size_t from = 0; from < t; from += 512) {
     const size_t count = std::min<size_t>(512, t - from);

@@ -67,6 +67,10 @@ struct FaceTrainOptions {
 // The weighted Gram matrix G = B^T W B of the model's bases (identity then
 // expression), normalized by the total weight: (c^ - c)^T G (c^ - c) is the
 // weighted mean squared vertex error in mm^2.
+// The morphable model a dataset's coefficients drive ("builtin" or a .ptm);
+// any other name is an Error asking for --model.
+MorphableModel datasetMorphableModel(const std::string& name, const std::string& dataset);
+
 Eigen::MatrixXd shapeLossGram(const MorphableModel& model, double lowerFaceWeight);
 
 FaceModelInfo trainPgFace(const FaceTrainOptions& options, const std::function<void(const TrainProgress&)>& progress);

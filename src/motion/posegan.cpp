@@ -153,15 +153,6 @@ struct WindowRef {
   int64_t start;
 };
 
-torch::Tensor normalizedFeatures(const NpyArray& f, const std::vector<float>& mean, const std::vector<float>& sd) {
-  return torchutil::normalizedColumns(f, mean, sd);
-}
-
-torch::Tensor normalizedPoses(const NpyArray& p, const PoseNormalization& n) {
-  return torchutil::normalizedColumns(p, std::vector<float>(n.mean.begin(), n.mean.end()),
-                                      std::vector<float>(n.std.begin(), n.std.end()));
-}
-
 struct Batch {
   torch::Tensor audio, poses;
 };
@@ -227,8 +218,8 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
     for (const DatasetClip& c : s->clips) {
       if (c.split == Split::Test || int64_t(c.frames) < window) continue;
       const ClipArrays arrays = readClip(o.dataset, data, *s, c);
-      clips.push_back({normalizedFeatures(arrays.features, info.featureMean, info.featureStd),
-                       normalizedPoses(arrays.poses, s->poses)});
+      clips.push_back({torchutil::normalizedColumns(arrays.features, info.featureMean, info.featureStd),
+                       torchutil::normalizedPoses(arrays.poses, s->poses)});
       const int64_t step = c.split == Split::Train ? o.stride : window / 4;
       for (int64_t b = 0; b + window <= int64_t(c.frames); b += step) {
         (c.split == Split::Train ? train : validation).push_back({clips.size() - 1, b});
@@ -352,7 +343,7 @@ std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const st
   // round differently), and inference is a few milliseconds a window.
   torchutil::setThreads(1);
   torch::NoGradGuard noGrad;
-  torch::Tensor audio = normalizedFeatures(features, m.featureMean, m.featureStd);  // [D, T]
+  torch::Tensor audio = torchutil::normalizedColumns(features, m.featureMean, m.featureStd);  // [D, T]
   if (t < window) audio = torch::cat({audio, torch::zeros({audio.size(0), window - t})}, 1);  // pad with the mean
   const int64_t total = std::max(t, window);
   torch::Tensor out = torch::zeros({6, total});

@@ -38,6 +38,10 @@ inline torch::Tensor normalizedColumns(const NpyArray& a, const std::vector<floa
   return x.t().contiguous();
 }
 
+inline torch::Tensor normalizedPoses(const NpyArray& poses, const PoseNormalization& n) {
+  return normalizedColumns(poses, std::vector<float>(n.mean.begin(), n.mean.end()), std::vector<float>(n.std.begin(), n.std.end()));
+}
+
 // A model file: a magic line, the configuration as one JSON line, then the
 // torch archive of the weights. Written atomically.
 inline void writeModelFile(const std::string& path, const char* magic, const json& config, torch::nn::Module& module) {
