@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
   o.minutesPerSpeaker = minutes;
   const std::string dir = (std::filesystem::temp_directory_path() / ("bench_dataset_" + std::to_string(getpid()))).string();
   t0 = std::chrono::steady_clock::now();
-  const DatasetInfo info = buildSyntheticDataset(dir, model, "builtin", o, false, {});
+  const DatasetInfo info = buildSyntheticDataset(dir, model, "builtin", o, SynthMode::Create, {});
   const double synth = secondsSince(t0);
   double made = 0;
   for (const DatasetSpeaker& s : info.speakers) {

@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
   d.speakers = {builtinSpeakerStyles()[0], builtinSpeakerStyles()[1]};
   d.minutesPerSpeaker = 2;
   d.clipSeconds = 20;
-  buildSyntheticDataset(dir + "/ds", head, "builtin", d, false, {});
+  buildSyntheticDataset(dir + "/ds", head, "builtin", d, SynthMode::Create, {});
   PoseTrainOptions p;
   p.dataset = dir + "/ds";
   p.output = dir + "/p.pose";

@@ -4,7 +4,9 @@
 # on the same machine kind): the five built-in synthetic speakers, PoseGAN
 # pretrained on all of them and fine-tuned to each (the paper's
 # personalization; the pretrained one is shipped too, for `posetalk
-# finetune` to a new person), and PGFace on all of them.
+# finetune` to a new person), the CNN baseline (PoseGAN's generator without
+# the GAN loss, for `synth --pose-model cnn` and `eval`), and PGFace on all
+# of them.
 #
 #   scripts/train-default-models.sh        # after building; ~15 minutes on 2 cores
 set -eu
@@ -20,4 +22,6 @@ for speaker in ada boris chen dana emil; do
   "$POSETALK" train posegan --data "$WORK/speakers" --speaker "$speaker" --init "$OUT/posegan-pretrained.pose" \
     -o "$OUT/posegan-$speaker.pose" --epochs 20 --batch 16 --stride 10 --seed 0 --threads "$THREADS"
 done
+"$POSETALK" train posegan --no-gan --data "$WORK/speakers" -o "$OUT/cnn.pose" --epochs 30 --stride 10 \
+  --seed 0 --threads "$THREADS"
 "$POSETALK" train pgface --data "$WORK/speakers" -o "$OUT/pgface.face" --epochs 20 --stride 3 --seed 0 --threads "$THREADS"

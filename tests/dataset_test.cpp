@@ -183,7 +183,7 @@ TEST(DatasetChecks, TableOneAndSeparabilityOnASmallSyntheticSet) {
   o.minutesPerSpeaker = 3;
   o.clipSeconds = 20;
   const std::string path = dir / "ds";
-  const DatasetInfo info = buildSyntheticDataset(path, head(), "builtin", o, false, {});
+  const DatasetInfo info = buildSyntheticDataset(path, head(), "builtin", o, SynthMode::Create, {});
   const DatasetInfo read = readDataset(path);
   ASSERT_EQ(read.speakers.size(), 3u);
   EXPECT_EQ(read.speakers[0].clips.size(), 9u);
@@ -226,6 +226,39 @@ TEST(DatasetCli, SynthIsDeterministicAndRefusesToOverwrite) {
   EXPECT_EQ(dir.list().size(), 2u);  // no staging folders left
   const auto info = posetalk("dataset info --data " + quote(a));
   EXPECT_NE(info.out.find("ada"), std::string::npos);
+}
+
+TEST(DatasetCli, SynthIntoAddsSpeakersAndKeepsTheOnesThere) {
+  ScratchDir dir;
+  const std::string a = dir / "a";
+  ASSERT_EQ(posetalk("dataset synth -o " + quote(a) + " --speakers 1 --minutes 0.3 --clip-seconds 6 -q").exitCode, 0);
+  const std::string before = test::readFile(a + "/ada/clip01/poses.npy");
+  const std::string manifest = test::readFile(a + "/dataset.json");
+  const DatasetInfo first = readDataset(a);
+  // A built-in speaker by name; the clips already there keep their split.
+  const auto added = posetalk("dataset synth --into " + quote(a) + " --style fay --minutes 0.3 --clip-seconds 6 -q");
+  ASSERT_EQ(added.exitCode, 0) << added.err;
+  const DatasetInfo info = readDataset(a);
+  ASSERT_EQ(info.speakerNames(), (std::vector<std::string>{"ada", "fay"}));
+  EXPECT_EQ(test::readFile(a + "/ada/clip01/poses.npy"), before);
+  ASSERT_EQ(info.speaker("ada")->clips.size(), 3u);
+  for (size_t k = 0; k < 3; ++k) EXPECT_EQ(info.speaker("ada")->clips[k].split, first.speaker("ada")->clips[k].split);
+  EXPECT_EQ(info.speaker("fay")->clips.size(), 3u);
+  const std::string now = test::readFile(a + "/dataset.json");
+  for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
+           {"--style fay", "already has a speaker fay"},
+           {"--style boris --fps 25", "the dataset is at 30.000 fps"},
+           {"--style boris --force", "--force: only with -o"}}) {
+    const auto bad = posetalk("dataset synth --into " + quote(a) + " " + args + " --minutes 0.2 -q");
+    EXPECT_EQ(bad.exitCode, 1) << args;
+    EXPECT_NE(bad.err.find(message), std::string::npos) << args << ": " << bad.err;
+    EXPECT_EQ(test::readFile(a + "/dataset.json"), now) << args;
+  }
+  EXPECT_NE(now, manifest);
+  const auto neither = posetalk("dataset synth --speakers 1");
+  EXPECT_EQ(neither.exitCode, 1);
+  EXPECT_NE(neither.err.find("give -o DIR"), std::string::npos) << neither.err;
+  EXPECT_EQ(dir.list().size(), 1u);  // no staging folders left
 }
 
 // --- import -----------------------------------------------------------------

@@ -33,7 +33,7 @@ const std::string& dataset() {
     o.minutesPerSpeaker = 1.5;
     o.clipSeconds = 15;
     const std::string p = dir / "ds";
-    buildSyntheticDataset(p, makeBuiltinHead(), "builtin", o, false, {});
+    buildSyntheticDataset(p, makeBuiltinHead(), "builtin", o, SynthMode::Create, {});
     return p;
   }();
   return path;
@@ -293,16 +293,58 @@ TEST(ModelEval, TablesTwoAndThreeOnTheTestSplit) {
   for (const FaceScore& f : r.table3) EXPECT_TRUE(std::isfinite(f.shape) && f.shape > 0) << f.method;
   ASSERT_EQ(r.table4.size(), 6u);  // Real, Mean, Random, NN, CNN, PoseGAN
   EXPECT_EQ(r.table4[0].method, "Real");
-  for (const ConfidenceScore& c : r.table4) EXPECT_TRUE(c.confidence >= 0 && c.confidence <= 1) << c.method;
+  for (const ConfidenceScore& c : r.table4) {
+    EXPECT_TRUE(c.confidence >= 0 && c.confidence <= 1) << c.method;
+    EXPECT_TRUE(c.rival == "ada" || c.rival == "boris") << c.method << " " << c.rival;
+    EXPECT_LE(c.confidence + c.rivalConfidence, 1.0 + 1e-6) << c.method;
+  }
   // Two speakers: the judge knows real motion better than a head that never moves.
   EXPECT_GT(r.table4[0].confidence, r.table4[1].confidence);
   EXPECT_TRUE(r.hasOffset);
   EXPECT_LE(std::abs(r.avOffset), 2) << "correlation " << r.avCorrelation;
+  // Table 1: the SVM fitted on real (speech, pose) correlations prefers the
+  // real test windows to real poses from elsewhere.
+  ASSERT_EQ(r.table1.size(), 5u);  // Real, Random, NN, CNN, PoseGAN
+  EXPECT_EQ(r.table1[0].method, "Real");
+  EXPECT_EQ(r.table1[1].method, "Random");
+  EXPECT_GT(r.table1[0].score, r.table1[1].score);
+  for (const CouplingRow& c : r.table1) EXPECT_TRUE(c.accepted >= 0 && c.accepted <= 1) << c.method;
+
+  // One speaker's windows only: fewer, and the judges still know both speakers.
+  ModelEvalOptions one = o;
+  one.speakers = {"boris"};
+  one.classifierEpochs = 2;
+  const ModelEvalReport b = evaluateModels(one);
+  ASSERT_EQ(b.table2.size(), 5u);
+  EXPECT_LT(b.table2[0].windows, r.table2[0].windows);
+  EXPECT_GT(b.table2[0].windows, 0u);
 
   writeEvalCsv(r, dir.path());
   EXPECT_NE(test::readFile(dir / "table2.csv").find("PoseGAN,"), std::string::npos);
   EXPECT_NE(test::readFile(dir / "eval.md").find("| Fixed identity |"), std::string::npos);
   EXPECT_NE(test::readFile(dir / "table4.csv").find("Real,"), std::string::npos);
+  EXPECT_NE(test::readFile(dir / "table1.csv").find("PoseGAN,"), std::string::npos);
+}
+
+TEST(SynthCli, PoseBaselinesDrawOnTheDataset) {
+  test::ScratchDir dir;
+  trainPgFace(tinyFace(dir / "pg.face"), {});
+  const std::string common = "synth --text 'Hello there.' --speaker boris --face-model " + quote(dir / "pg.face") +
+                             " --width 32 --height 32 -D samples=1 -q";
+  for (const char* method : {"random", "nn"}) {
+    const std::string out = dir / (std::string(method) + ".mp4");
+    const auto r = test::posetalk(common + " --pose-model " + method + " --data " + quote(dataset()) + " -o " + quote(out));
+    EXPECT_EQ(r.exitCode, 0) << method << ": " << r.err;
+    EXPECT_GT(fs::file_size(out), 1000u) << method;
+  }
+  const auto noData = test::posetalk(common + " --pose-model nn -o " + quote(dir / "x.mp4"));
+  EXPECT_EQ(noData.exitCode, 1);
+  EXPECT_NE(noData.err.find("--pose-model nn: needs --data"), std::string::npos) << noData.err;
+  const auto nobody = test::posetalk("synth --text 'Hi.' --speaker zed --pose-model random --data " + quote(dataset()) +
+                                     " --face-model " + quote(dir / "pg.face") + " -q -o " + quote(dir / "y.mp4"));
+  EXPECT_EQ(nobody.exitCode, 1);
+  EXPECT_NE(nobody.err.find("--speaker zed: not in --data"), std::string::npos) << nobody.err;
+  EXPECT_FALSE(fs::exists(dir / "x.mp4") || fs::exists(dir / "y.mp4"));
 }
 
 }  // namespace

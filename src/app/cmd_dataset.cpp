@@ -1,6 +1,7 @@
 // posetalk dataset synth | import | check | info: build person-specific
 // datasets (src/data) and check that their speakers are worth learning from
 // (src/eval).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <set>
@@ -32,7 +33,7 @@ double minutesOf(const DatasetSpeaker& s, double fps) {
 
 void addSynth(CLI::App& dataset) {
   struct Options {
-    std::string output, model = "builtin", fps = "30";
+    std::string output, into, model = "builtin", fps = "30";
     int speakers = 0;
     double minutes = 10, clipSeconds = 40;
     std::vector<std::string> styles;
@@ -52,18 +53,22 @@ void addSynth(CLI::App& dataset) {
             return names;
           }() +
           " (data/speakers/*.json;\nsee docs/synthetic-speakers.md).");
-  cmd->add_option("-o,--output", o->output, "The dataset folder to create")->required();
+  CLI::Option* output = cmd->add_option("-o,--output", o->output, "The dataset folder to create");
+  cmd->add_option("--into", o->into, "Add the speakers to this existing dataset instead (same --fps and --model)")
+      ->excludes(output);
   cmd->add_option("--speakers", o->speakers, "How many built-in speakers, in name order (default 5, or 0 with --style)")
       ->check(CLI::Range(0, 1000));
   cmd->add_option("--minutes", o->minutes, "Minutes of speech per speaker")->check(CLI::Range(0.05, 600.0))->capture_default_str();
   cmd->add_option("--clip-seconds", o->clipSeconds, "Length of each clip (a 'video')")->check(CLI::Range(5.0, 3600.0))->capture_default_str();
-  cmd->add_option("--style", o->styles, "A speaker style JSON to add (repeatable; keys as in data/speakers)");
+  cmd->add_option("--style", o->styles, "A speaker style JSON to add, or a built-in speaker's name (repeatable; keys as in data/speakers)");
   cmd->add_option("--model", o->model, "The morphable model the coefficients drive: builtin or a .ptm file")->capture_default_str();
   cmd->add_option("--fps", o->fps, "Video frame rate")->capture_default_str();
   cmd->add_flag("--no-jitter", o->noJitter, "Tracked poses without tracker jitter");
   cmd->add_flag("--force", o->force, "Replace an existing dataset at -o (only once the new one is complete)");
   cmd->callback([o] {
     applyGlobalOptions();
+    if (o->output.empty() && o->into.empty()) fail("dataset synth: give -o DIR (a new dataset) or --into DIR (an existing one)");
+    if (!o->into.empty() && o->force) fail("--force: only with -o (--into never replaces anything)");
     const FrameRate fps = parseFrameRate(o->fps);
     SyntheticDatasetOptions s;
     const auto& builtin = builtinSpeakerStyles();
@@ -72,7 +77,10 @@ void addSynth(CLI::App& dataset) {
       fail("--speakers {}: there are {} built-in speakers; add more with --style FILE", count, builtin.size());
     }
     s.speakers.assign(builtin.begin(), builtin.begin() + count);
-    for (const std::string& f : o->styles) s.speakers.push_back(readSpeakerStyle(f));
+    for (const std::string& f : o->styles) {
+      const auto named = std::find_if(builtin.begin(), builtin.end(), [&](const SpeakerStyle& b) { return b.name == f; });
+      s.speakers.push_back(named != builtin.end() && !std::filesystem::exists(f) ? *named : readSpeakerStyle(f));
+    }
     std::set<std::string> names;
     for (const SpeakerStyle& st : s.speakers) {
       if (!names.insert(st.name).second) fail("--style: two speakers are called {}", st.name);
@@ -84,13 +92,15 @@ void addSynth(CLI::App& dataset) {
     s.fpsNum = fps.num, s.fpsDen = fps.den;
     const MorphableModel model = loadModelNamed(o->model);
     ProgressBar bar("dataset synth", int64_t(o->minutes * 60 * double(s.speakers.size())), "s of speech", true);
-    const DatasetInfo info = buildSyntheticDataset(o->output, model, o->model, s, o->force,
+    const std::string& dir = o->into.empty() ? o->output : o->into;
+    const SynthMode mode = !o->into.empty() ? SynthMode::Extend : o->force ? SynthMode::Replace : SynthMode::Create;
+    const DatasetInfo info = buildSyntheticDataset(dir, model, o->model, s, mode,
                                                    [&](double done, double) { bar.update(int64_t(done)); });
     bar.finish();
     size_t clips = 0;
     double minutes = 0;
     for (const DatasetSpeaker& sp : info.speakers) clips += sp.clips.size(), minutes += minutesOf(sp, info.fps());
-    say(fmt::format("wrote {}: {} speakers, {} clips, {:.1f} minutes at {} fps", o->output, info.speakers.size(), clips,
+    say(fmt::format("wrote {}: {} speakers, {} clips, {:.1f} minutes at {} fps", dir, info.speakers.size(), clips,
                     minutes, info.fps()));
   });
 }

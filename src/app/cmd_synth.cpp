@@ -75,7 +75,7 @@ std::string shippedModel(const std::string& file, const char* option) {
 void addSynthCommand(CLI::App& app) {
   struct Options {
     std::string audio, text, output;
-    std::string speaker = "ada", poseModel = "posegan", faceModel = "pgface";
+    std::string speaker = "ada", poseModel = "posegan", faceModel = "pgface", data;
     HeadVideoOptions video;
     int width = 0, height = 0;
     EncodingOptions encoding;
@@ -96,8 +96,12 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--speaker", o->speaker, "Whose head motion: a speaker of the pose model (shipped: ada, boris, chen, dana, emil)")
       ->capture_default_str();
   cmd->add_option("--pose-model", o->poseModel,
-                  "posegan (the shipped model of --speaker), mean (the speaker's mean pose), or a .pose file")
+                  "posegan (the shipped model of --speaker); the paper's baselines: mean (the speaker's mean\n"
+                  "pose), random (a random real sequence of theirs per 256 frames; needs --data), nn (the poses\n"
+                  "of the nearest training speech per 256 frames; needs --data), cnn (the shipped PoseGAN\n"
+                  "generator trained without the GAN loss); or a .pose file")
       ->capture_default_str();
+  cmd->add_option("--data", o->data, "The dataset whose training clips --pose-model random|nn draw on");
   cmd->add_option("--face-model", o->faceModel,
                   "pgface (the shipped model), loudness (the jaw follows the loudness), or a .face file")
       ->capture_default_str();
@@ -123,10 +127,14 @@ void addSynthCommand(CLI::App& app) {
     learned.audio = audioPath;
     learned.speaker = o->speaker;
     learned.fps = fps.value();
-    learned.meanPose = o->poseModel == "mean";
-    learned.poseModel = o->poseModel == "posegan" || learned.meanPose
-                            ? shippedModel("posegan-" + o->speaker + ".pose", "--speaker")
-                            : o->poseModel;
+    const std::string& pm = o->poseModel;
+    if (pm == "mean" || pm == "random" || pm == "nn") learned.poseBaseline = pm;
+    if (!o->data.empty() && pm != "random" && pm != "nn") fail("--data: only for --pose-model random or nn");
+    learned.dataset = o->data;
+    learned.poseModel = pm == "posegan" || pm == "mean" ? shippedModel("posegan-" + o->speaker + ".pose", "--speaker")
+                        : pm == "cnn"                   ? shippedModel("cnn.pose", "--pose-model")
+                        : learned.poseBaseline.empty()  ? pm
+                                                        : "";
     const bool loudness = o->faceModel == "loudness";
     learned.faceModel = o->faceModel == "pgface" || loudness ? shippedModel("pgface.face", "--face-model") : o->faceModel;
     const LearnedMotion motion(learned, head.model());
@@ -148,7 +156,7 @@ void addSynthCommand(CLI::App& app) {
       std::fprintf(stderr,
                    "wrote %s: %lld frames, %.3f s (speaker %s; pose: %s; face: %s)\n", o->output.c_str(),
                    static_cast<long long>(r.frames), r.videoSeconds, o->speaker.c_str(),
-                   learned.meanPose ? "mean pose" : learned.poseModel.c_str(),
+                   learned.poseModel.empty() || pm == "mean" ? pm.c_str() : learned.poseModel.c_str(),
                    loudness ? "loudness-driven jaw" : learned.faceModel.c_str());
     }
   });

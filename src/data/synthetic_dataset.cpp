@@ -118,7 +118,7 @@ SyntheticClip synthesizeClip(const SpeakerStyle& style, const MorphableModel& mo
 }
 
 DatasetInfo buildSyntheticDataset(const std::string& dir, const MorphableModel& model, const std::string& modelName,
-                                  const SyntheticDatasetOptions& o, bool replace,
+                                  const SyntheticDatasetOptions& o, SynthMode mode,
                                   const std::function<void(double, double)>& progress) {
   if (o.speakers.empty()) fail("dataset synth: no speakers");
   if (o.minutesPerSpeaker <= 0) fail("--minutes {}: expected a positive number", o.minutesPerSpeaker);
@@ -130,7 +130,22 @@ DatasetInfo buildSyntheticDataset(const std::string& dir, const MorphableModel& 
   settings.expressionNames = model.expressionNames;
   settings.splitSeed = o.seed;
   settings.createdBy = "posetalk " POSETALK_VERSION;
-  DatasetBuilder builder = DatasetBuilder::create(dir, settings, replace);
+  DatasetBuilder builder = mode == SynthMode::Extend ? DatasetBuilder::extend(dir, settings)
+                                                    : DatasetBuilder::create(dir, settings, mode == SynthMode::Replace);
+  if (mode == SynthMode::Extend) {
+    const DatasetInfo& info = builder.info();
+    if (info.fpsNum * int64_t(o.fpsDen) != int64_t(o.fpsNum) * info.fpsDen) {
+      fail("--into {}: the dataset is at {:.3f} fps, --fps asks for {:.3f}", dir, info.fps(), double(o.fpsNum) / o.fpsDen);
+    }
+    if (info.model != modelName || info.identityDims != settings.identityDims ||
+        info.expressionDims != settings.expressionDims) {
+      fail("--into {}: the dataset's coefficients drive model {} ({} + {}), --model is {} ({} + {})", dir, info.model,
+           info.identityDims, info.expressionDims, modelName, settings.identityDims, settings.expressionDims);
+    }
+    for (const SpeakerStyle& style : o.speakers) {
+      if (info.speaker(style.name)) fail("--into {}: already has a speaker {}; nothing was added", dir, style.name);
+    }
+  }
 
   const double total = o.minutesPerSpeaker * 60.0;
   const int clips = std::max(1, int(std::lround(total / o.clipSeconds)));

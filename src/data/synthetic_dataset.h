@@ -39,9 +39,14 @@ SyntheticClip synthesizeClip(const SpeakerStyle& style, const MorphableModel& mo
 // The identity coefficients of a synthetic speaker (from its style's seed).
 std::vector<float> syntheticIdentity(const SpeakerStyle& style, int identityDims);
 
-// Builds the dataset at `dir` atomically. `progress(doneSeconds, totalSeconds)`.
+enum class SynthMode { Create, Replace, Extend };
+
+// Builds the dataset at `dir` atomically: Create (it must not exist),
+// Replace (swapped in when complete) or Extend (new speakers added to an
+// existing dataset of the same frame rate and model; its split seed is kept).
+// `progress(doneSeconds, totalSeconds)`.
 DatasetInfo buildSyntheticDataset(const std::string& dir, const MorphableModel& model, const std::string& modelName,
-                                  const SyntheticDatasetOptions& options, bool replace,
+                                  const SyntheticDatasetOptions& options, SynthMode mode,
                                   const std::function<void(double, double)>& progress);
 
 }  // namespace posetalk

@@ -163,36 +163,63 @@ std::vector<float> featurePoseCorrelations(const NpyArray& features, size_t feat
   return out;
 }
 
+struct CouplingModel::Impl {
+  SvmRows rows;  // libsvm's model points into its training rows: they live as long
+  svm_problem problem{};
+  svm_parameter parameters{};
+  Model model;
+  size_t window = 0;
+};
+
+CouplingModel::CouplingModel(const std::string& dir, const DatasetInfo& info, const DatasetSpeaker& s,
+                             const CheckOptions& o)
+    : impl_(std::make_unique<Impl>()) {
+  svm_set_print_string_function(silent);
+  impl_->window = o.window;
+  const std::vector<ClipArrays> clips = loadClips(dir, info, s, {Split::Train});
+  for (const Window& w : windowsOf(clips, o)) {
+    impl_->rows.add(featurePoseCorrelations(w.clip->features, w.begin, w.clip->poses, w.begin, o.window), 1);
+  }
+  if (impl_->rows.rows.empty()) {
+    fail("speaker {}: needs training clips of at least {} frames for the audio-pose check", s.name, o.window);
+  }
+  impl_->parameters = baseParameters(ONE_CLASS, 1.0 / double(impl_->rows.rows[0].size() - 1));
+  impl_->model.m = train(impl_->rows, impl_->parameters, impl_->problem);
+}
+
+CouplingModel::~CouplingModel() = default;
+
+size_t CouplingModel::trainingWindows() const { return impl_->rows.rows.size(); }
+
+double CouplingModel::decision(const NpyArray& features, size_t featureBegin, const NpyArray& poses,
+                               size_t poseBegin) const {
+  double d = 0;
+  predict(impl_->model.m, featurePoseCorrelations(features, featureBegin, poses, poseBegin, impl_->window), &d);
+  return d;
+}
+
 std::vector<CouplingScore> checkAudioPoseCoupling(const std::string& dir, const DatasetInfo& info,
                                                   const CheckOptions& o) {
-  svm_set_print_string_function(silent);
   std::vector<CouplingScore> scores;
   for (const DatasetSpeaker& s : info.speakers) {
     CouplingScore score;
     score.speaker = s.name;
-    const std::vector<ClipArrays> trainClips = loadClips(dir, info, s, {Split::Train});
     std::vector<ClipArrays> testClips = loadClips(dir, info, s, {Split::Test});
-    std::vector<Window> trainW = windowsOf(trainClips, o), testW = windowsOf(testClips, o);
+    std::vector<Window> testW = windowsOf(testClips, o);
     if (testW.size() < 2) {  // too little test data: the validation clips join in
       testClips = loadClips(dir, info, s, {Split::Test, Split::Validation});
       testW = windowsOf(testClips, o);
     }
-    if (trainW.empty() || testW.size() < 2) {
-      fail("speaker {}: needs training and test clips of at least {} frames for the audio-pose check", s.name, o.window);
+    if (testW.size() < 2) {
+      fail("speaker {}: needs test clips of at least {} frames for the audio-pose check", s.name, o.window);
     }
-    SvmRows rows;
-    for (const Window& w : trainW) rows.add(featurePoseCorrelations(w.clip->features, w.begin, w.clip->poses, w.begin, o.window), 1);
-    svm_parameter p = baseParameters(ONE_CLASS, 1.0 / double(rows.rows[0].size() - 1));
-    svm_problem problem;
-    Model model{train(rows, p, problem)};
+    const CouplingModel model(dir, info, s, o);
 
     Random random(o.seed, "coupling " + s.name);
     std::vector<double> truth, shuffled;
     for (size_t k = 0; k < testW.size(); ++k) {
       const Window& w = testW[k];
-      double d = 0;
-      predict(model.m, featurePoseCorrelations(w.clip->features, w.begin, w.clip->poses, w.begin, o.window), &d);
-      truth.push_back(d);
+      truth.push_back(model.decision(w.clip->features, w.begin, w.clip->poses, w.begin));
       // The pose of another, non-overlapping window of the same speaker.
       size_t other = k;
       for (int tries = 0; tries < 100 && (other == k || (testW[other].clip == w.clip &&
@@ -201,10 +228,9 @@ std::vector<CouplingScore> checkAudioPoseCoupling(const std::string& dir, const 
         other = random.below(testW.size());
       }
       if (other == k) continue;
-      predict(model.m, featurePoseCorrelations(w.clip->features, w.begin, testW[other].clip->poses, testW[other].begin, o.window), &d);
-      shuffled.push_back(d);
+      shuffled.push_back(model.decision(w.clip->features, w.begin, testW[other].clip->poses, testW[other].begin));
     }
-    score.trainWindows = trainW.size();
+    score.trainWindows = model.trainingWindows();
     score.testWindows = testW.size();
     auto mean = [](const std::vector<double>& x) { return x.empty() ? 0.0 : std::accumulate(x.begin(), x.end(), 0.0) / double(x.size()); };
     auto accepted = [](const std::vector<double>& x) {

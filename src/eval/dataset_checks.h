@@ -14,6 +14,7 @@
 //    clips must name the speaker of test windows far above chance.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,28 @@ struct CheckOptions {
   size_t window = 256;
   size_t stride = 32;
   uint64_t seed = 0;
+};
+
+// The one-class SVM of Table 1 for one speaker, fitted on the true
+// (speech, pose) windows of its training clips. Eval also asks it about
+// generated poses: a model whose head follows the speech the way this
+// speaker's does is accepted as often as the real motion.
+class CouplingModel {
+ public:
+  CouplingModel(const std::string& datasetDir, const DatasetInfo& info, const DatasetSpeaker& speaker,
+                const CheckOptions& options = {});
+  ~CouplingModel();
+  CouplingModel(const CouplingModel&) = delete;
+  CouplingModel& operator=(const CouplingModel&) = delete;
+  // The SVM's decision value for `window` frames of speech from featureBegin
+  // and pose from poseBegin (>= 0: an inlier). Pearson correlations ignore
+  // scale, so features and poses may be raw or normalized.
+  double decision(const NpyArray& features, size_t featureBegin, const NpyArray& poses, size_t poseBegin) const;
+  size_t trainingWindows() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 std::vector<CouplingScore> checkAudioPoseCoupling(const std::string& datasetDir, const DatasetInfo& info,

@@ -10,6 +10,7 @@
 #include "src/core/error.h"
 #include "src/core/random.h"
 #include "src/data/dataset.h"
+#include "src/eval/dataset_checks.h"
 #include "src/eval/speaker_classifier.h"
 #include "src/motion/pgface.h"
 #include "src/motion/pose_baselines.h"
@@ -22,13 +23,6 @@ std::string forSpeaker(std::string pattern, const std::string& speaker) {
   const size_t at = pattern.find("{speaker}");
   if (at != std::string::npos) pattern.replace(at, 9, speaker);
   return pattern;
-}
-
-NpyArray normalized(const NpyArray& a, const std::vector<double>& mean, const std::vector<double>& sd) {
-  NpyArray out = a;
-  const size_t d = a.cols();
-  for (size_t i = 0; i < out.data.size(); ++i) out.data[i] = float((a.data[i] - mean[i % d]) / sd[i % d]);
-  return out;
 }
 
 NpyArray rows(const NpyArray& a, size_t from, size_t count) {
@@ -76,23 +70,27 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
     judge = std::make_unique<SpeakerClassifier>(o.dataset, data, c);
     report.classifierTrainingAccuracy = judge->trainingAccuracy();
   }
-  std::map<std::string, std::pair<double, size_t>> confidence;
+  struct Tally {
+    double sum = 0, named = 0;
+    size_t n = 0;
+    std::map<size_t, double> others;  // speaker index -> summed probability
+  };
+  std::map<std::string, Tally> confidence, coupling;
 
   for (size_t speakerIndex = 0; speakerIndex < data.speakers.size(); ++speakerIndex) {
     const DatasetSpeaker& s = data.speakers[speakerIndex];
-    const std::vector<double> pm(s.poses.mean.begin(), s.poses.mean.end()), ps(s.poses.std.begin(), s.poses.std.end());
-    const std::vector<double> fm(data.features.mean.begin(), data.features.mean.end()),
-        fs(data.features.std.begin(), data.features.std.end());
-    PoseCorpus corpus;
+    if (!o.speakers.empty() && std::find(o.speakers.begin(), o.speakers.end(), s.name) == o.speakers.end()) continue;
+    std::unique_ptr<CouplingModel> svm;
+    if (o.coupling) {
+      CheckOptions check;
+      check.window = o.window;
+      check.seed = o.seed;
+      svm = std::make_unique<CouplingModel>(o.dataset, data, s, check);
+    }
+    const PoseCorpus corpus = readPoseCorpus(o.dataset, data, s);
     std::vector<const DatasetClip*> tests;
     for (const DatasetClip& c : s.clips) {
-      if (c.split == Split::Train) {
-        const ClipArrays a = readClip(o.dataset, data, s, c);
-        corpus.features.push_back(normalized(a.features, fm, fs));
-        corpus.poses.push_back(normalized(a.poses, pm, ps));
-      } else if (c.split == Split::Test) {
-        tests.push_back(&c);
-      }
+      if (c.split == Split::Test) tests.push_back(&c);
     }
     std::unique_ptr<PoseGenerator> gan, cnn;
     if (!o.posegan.empty()) gan = std::make_unique<PoseGenerator>(forSpeaker(o.posegan, s.name));
@@ -109,12 +107,21 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
     size_t windowIndex = 0;
     for (const DatasetClip* c : tests) {
       const ClipArrays a = readClip(o.dataset, data, s, *c);
-      const NpyArray nf = normalized(a.features, fm, fs), np = normalized(a.poses, pm, ps);
+      const NpyArray nf = normalizeColumns(a.features, featureMean(data), featureStd(data));
+      const NpyArray np = normalizeColumns(a.poses, poseMean(s), poseStd(s));
       for (size_t b = 0; b + o.window <= c->frames; b += o.window, ++windowIndex) {
         const std::vector<float> truth = rows(np, b, o.window).data;
-        // Table 2's losses, and Table 4's confidence in the true speaker.
+        // Table 2's losses, Table 1's acceptance and Table 4's confidence in the true speaker.
         auto score = [&](const std::string& method, const std::vector<float>& fake) {
           if (method != "Real") pose[method].add(fake, truth);
+          if (svm && method != "Mean") {  // a constant pose correlates with nothing: Pearson is undefined
+            NpyArray window;
+            window.shape = {o.window, 6};
+            window.data = fake;
+            const double d = svm->decision(a.features, b, window, 0);
+            Tally& t = coupling[method];
+            t.sum += d, t.named += d >= 0, ++t.n;
+          }
           if (!judge) return;
           std::vector<HeadPose> poses;
           for (size_t t = 0; t < o.window; ++t) {
@@ -122,9 +129,14 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
             std::copy_n(&fake[t * 6], 6, v.begin());
             poses.push_back(s.poses.denormalize(v));
           }
-          auto& [sum, n] = confidence[method];
-          sum += judge->probabilities(poses)[speakerIndex];
-          ++n;
+          const std::vector<float> p = judge->probabilities(poses);
+          Tally& t = confidence[method];
+          t.sum += p[speakerIndex];
+          t.named += std::max_element(p.begin(), p.end()) - p.begin() == long(speakerIndex);
+          ++t.n;
+          for (size_t k = 0; k < p.size(); ++k) {
+            if (k != speakerIndex) t.others[k] += p[k];
+          }
         };
         score("Real", truth);
         score("Mean", meanPoseBaseline(o.window));
@@ -175,8 +187,17 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
   }
   for (const std::string& m : {std::string("Real"), std::string("Mean"), std::string("Random"), std::string("NN"),
                                std::string("CNN"), std::string("PoseGAN")}) {
-    if (confidence.count(m)) {
-      report.table4.push_back({m, confidence[m].first / double(confidence[m].second), confidence[m].second});
+    if (const auto c = confidence.find(m); c != confidence.end()) {
+      const Tally& t = c->second;
+      ConfidenceScore score{m, t.sum / double(t.n), t.named / double(t.n), "", 0, t.n};
+      for (const auto& [k, sum] : t.others) {
+        if (sum / double(t.n) > score.rivalConfidence) score.rival = data.speakers[k].name, score.rivalConfidence = sum / double(t.n);
+      }
+      report.table4.push_back(score);
+    }
+    if (const auto c = coupling.find(m); c != coupling.end()) {
+      const Tally& t = c->second;
+      report.table1.push_back({m, t.named / double(t.n), t.sum / double(t.n), t.n});
     }
   }
   const char* faceNames[2] = {"Fixed identity", "PGFace"};
@@ -206,6 +227,13 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
 
 std::string evalMarkdown(const ModelEvalReport& r) {
   std::string md;
+  if (!r.table1.empty()) {
+    md += "Table 1: audio-pose coupling, the fraction of test windows a one-class SVM fitted on the speaker's "
+          "real (speech, pose) correlations accepts (Random: real poses from elsewhere)\n\n";
+    md += "| method | accepted | mean decision | windows |\n|---|---|---|---|\n";
+    for (const CouplingRow& c : r.table1) md += fmt::format("| {} | {:.3f} | {:.3f} | {} |\n", c.method, c.accepted, c.score, c.windows);
+    md += "\n";
+  }
   if (!r.table2.empty()) {
     md += "Table 2: head pose on the test windows (normalized per speaker; lower is better)\n\n";
     md += "| method | L_pose | L_p-motion | windows |\n|---|---|---|---|\n";
@@ -217,11 +245,15 @@ std::string evalMarkdown(const ModelEvalReport& r) {
     for (const FaceScore& f : r.table3) md += fmt::format("| {} | {:.3f} | {:.4f} | {} |\n", f.method, f.shape, f.motion, f.frames);
   }
   if (!r.table4.empty()) {
-    md += fmt::format("\nTable 4: the speaker classifier's confidence in the true speaker (its accuracy on the "
+    md += fmt::format("\nTable 4: the speaker classifier's confidence in the true speaker, the fraction of windows it "
+                      "names the true speaker, and the other speaker it believes most (its accuracy on the "
                       "training windows: {:.3f})\n\n",
                       r.classifierTrainingAccuracy);
-    md += "| method | confidence | windows |\n|---|---|---|\n";
-    for (const ConfidenceScore& c : r.table4) md += fmt::format("| {} | {:.3f} | {} |\n", c.method, c.confidence, c.windows);
+    md += "| method | confidence | named | most likely other | windows |\n|---|---|---|---|---|\n";
+    for (const ConfidenceScore& c : r.table4) {
+      md += fmt::format("| {} | {:.3f} | {:.3f} | {} {:.3f} | {} |\n", c.method, c.confidence, c.named, c.rival,
+                        c.rivalConfidence, c.windows);
+    }
   }
   if (r.hasOffset) {
     md += fmt::format("\nAudio-visual offset (PGFace's jaw opening vs speech energy): {} frames (correlation {:.2f})\n",
@@ -232,8 +264,12 @@ std::string evalMarkdown(const ModelEvalReport& r) {
 
 void writeEvalCsv(const ModelEvalReport& r, const std::string& dir) {
   std::string t2 = "method,L_pose,L_p_motion,windows\n", t3 = "method,L_shape,L_s_motion,frames\n";
-  std::string t4 = "method,true_speaker_confidence,windows\n";
-  for (const ConfidenceScore& c : r.table4) t4 += fmt::format("{},{:.6f},{}\n", c.method, c.confidence, c.windows);
+  std::string t1 = "method,accepted,mean_decision,windows\n", t4 = "method,true_speaker_confidence,named,rival,rival_confidence,windows\n";
+  for (const CouplingRow& c : r.table1) t1 += fmt::format("{},{:.6f},{:.6f},{}\n", c.method, c.accepted, c.score, c.windows);
+  for (const ConfidenceScore& c : r.table4) {
+    t4 += fmt::format("{},{:.6f},{:.6f},{},{:.6f},{}\n", c.method, c.confidence, c.named, c.rival, c.rivalConfidence, c.windows);
+  }
+  writeFileAtomically((std::filesystem::path(dir) / "table1.csv").string(), t1);
   writeFileAtomically((std::filesystem::path(dir) / "table4.csv").string(), t4);
   for (const PoseScore& p : r.table2) t2 += fmt::format("{},{:.6f},{:.6f},{}\n", p.method, p.pose, p.motion, p.windows);
   for (const FaceScore& f : r.table3) t3 += fmt::format("{},{:.6f},{:.6f},{}\n", f.method, f.shape, f.motion, f.frames);

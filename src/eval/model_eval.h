@@ -10,6 +10,13 @@
 //            256 frames of pose motion gives, for every method's output on
 //            the test windows, its confidence in the true speaker ("Real" is
 //            the tracked test motion itself).
+//   Table 1: the one-class SVM of `dataset check` (29 x 6 speech-pose
+//            correlations over 256 frames), fitted per speaker on the
+//            training clips, judges every method's test windows: the
+//            fraction it accepts as this speaker's head following this
+//            speech. "Random" (a real pose window of the speaker, from
+//            elsewhere) is the paper's random-pose row. Mean has no row:
+//            the correlations of a constant pose are undefined.
 //   The audio-visual offset: the lag (frames) at which PGFace's mouth
 //   opening correlates best with the speech's energy (0 = in sync).
 // Model paths may contain "{speaker}" for per-speaker models.
@@ -28,6 +35,8 @@ struct ModelEvalOptions {
   size_t window = 256;
   uint64_t seed = 0;
   int classifierEpochs = 15;  // Table 4's judge; 0 skips Table 4
+  bool coupling = true;       // Table 1
+  std::vector<std::string> speakers;  // test windows of these only (empty: all); the judges learn from all
 };
 
 struct PoseScore {
@@ -43,9 +52,19 @@ struct FaceScore {
 struct ConfidenceScore {
   std::string method;
   double confidence = 0;  // mean P(true speaker) from the classifier
+  double named = 0;       // fraction of windows where the true speaker is the most probable
+  std::string rival;      // the other speaker with the highest mean probability
+  double rivalConfidence = 0;
+  size_t windows = 0;
+};
+struct CouplingRow {
+  std::string method;
+  double accepted = 0;  // fraction of windows the one-class SVM accepts
+  double score = 0;     // mean decision value
   size_t windows = 0;
 };
 struct ModelEvalReport {
+  std::vector<CouplingRow> table1;
   std::vector<PoseScore> table2;
   std::vector<ConfidenceScore> table4;
   double classifierTrainingAccuracy = 0;
@@ -57,7 +76,7 @@ struct ModelEvalReport {
 
 ModelEvalReport evaluateModels(const ModelEvalOptions& options);
 std::string evalMarkdown(const ModelEvalReport& report);
-// eval.md, table2.csv, table3.csv, table4.csv
+// eval.md, table1.csv, table2.csv, table3.csv, table4.csv
 void writeEvalCsv(const ModelEvalReport& report, const std::string& dir);
 
 }  // namespace posetalk

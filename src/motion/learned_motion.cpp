@@ -5,44 +5,60 @@
 
 #include "src/audio/speech_features.h"
 #include "src/core/error.h"
+#include "src/core/random.h"
+#include "src/motion/pose_baselines.h"
 #include "src/motion/pgface.h"
 #include "src/motion/posegan.h"
 
 namespace posetalk {
-namespace {
-
-
-}  // namespace
-
 LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel& model) {
-  const PoseGenerator pose(o.poseModel);
   const FaceGenerator face(o.faceModel);
-  const PoseModelInfo& pi = pose.info();
   const FaceModelInfo& fi = face.info();
-  if (int64_t(pi.fpsNum) * fi.fpsDen != int64_t(fi.fpsNum) * pi.fpsDen) {
-    fail("--face-model {}: made for another frame rate than --pose-model {}", o.faceModel, o.poseModel);
-  }
   if (fi.config.identityDims != model.identityCount() || fi.config.expressionDims != model.expressionCount()) {
     fail("--face-model {}: drives a model of {} identity + {} expression modes, the head has {} + {}", o.faceModel,
          fi.config.identityDims, fi.config.expressionDims, model.identityCount(), model.expressionCount());
   }
-  const PoseModelSpeaker* speaker = pi.speaker(o.speaker);
-  if (!speaker) {
-    std::string known;
-    for (const PoseModelSpeaker& k : pi.speakers) known += (known.empty() ? "" : ", ") + k.name;
-    fail("--speaker {}: --pose-model {} knows {}", o.speaker, o.poseModel, known);
-  }
-  const NpyArray features = speechFeatures(o.audio, pi.fpsNum, pi.fpsDen);
+  const NpyArray features = speechFeatures(o.audio, fi.fpsNum, fi.fpsDen);
+  auto sameRate = [&](int num, int den, const std::string& what) {
+    if (int64_t(num) * fi.fpsDen != int64_t(fi.fpsNum) * den) {
+      fail("{}: made for {:.3f} fps, --face-model {} for {:.3f}", what, double(num) / den, o.faceModel, fi.fps());
+    }
+  };
   std::vector<HeadPose> poses;
-  if (o.meanPose) {
-    poses.assign(features.rows(), speaker->poses.denormalize({0, 0, 0, 0, 0, 0}));
+  if (o.poseBaseline == "random" || o.poseBaseline == "nn") {
+    if (o.dataset.empty()) fail("--pose-model {}: needs --data, the dataset whose real poses it draws on", o.poseBaseline);
+    const DatasetInfo data = readDataset(o.dataset);
+    sameRate(data.fpsNum, data.fpsDen, "--data " + o.dataset);
+    const DatasetSpeaker* s = data.speaker(o.speaker);
+    if (!s) fail("--speaker {}: not in --data {} (it has {})", o.speaker, o.dataset, fmt::join(data.speakerNames(), ", "));
+    const PoseCorpus corpus = readPoseCorpus(o.dataset, data, *s);
+    const std::vector<float> v = baselineSequence(o.poseBaseline, corpus,
+                                                  normalizeColumns(features, featureMean(data), featureStd(data)), 256,
+                                                  hashString(o.speaker));
+    for (size_t t = 0; t < features.rows(); ++t) {
+      std::array<float, 6> p;
+      std::copy_n(&v[t * 6], 6, p.begin());
+      poses.push_back(s->poses.denormalize(p));
+    }
+  } else if (o.poseBaseline.empty() || o.poseBaseline == "mean") {
+    const PoseGenerator pose(o.poseModel);
+    const PoseModelInfo& pi = pose.info();
+    sameRate(pi.fpsNum, pi.fpsDen, "--pose-model " + o.poseModel);
+    const PoseModelSpeaker* speaker = pi.speaker(o.speaker);
+    if (!speaker) {
+      std::string known;
+      for (const PoseModelSpeaker& k : pi.speakers) known += (known.empty() ? "" : ", ") + k.name;
+      fail("--speaker {}: --pose-model {} knows {}", o.speaker, o.poseModel, known);
+    }
+    poses = o.poseBaseline == "mean" ? std::vector<HeadPose>(features.rows(), speaker->poses.denormalize({0, 0, 0, 0, 0, 0}))
+                                     : pose.generate(features, o.speaker);
   } else {
-    poses = pose.generate(features, o.speaker);
+    fail("pose baseline {}: expected mean, random or nn", o.poseBaseline);
   }
   const NpyArray coefficients = face.generate(features, poses, o.speaker);
 
   // To the video's rate.
-  const double modelFps = double(pi.fpsNum) / pi.fpsDen;
+  const double modelFps = fi.fps();
   const NpyArray p = resampleFeatures(posesToNpy(poses), modelFps, o.fps);
   const NpyArray c = resampleFeatures(coefficients, modelFps, o.fps);
   poses_ = posesFromNpy(p);

@@ -17,7 +17,11 @@ namespace posetalk {
 struct LearnedMotionOptions {
   std::string audio;
   std::string poseModel;  // a PoseGAN (or CNN) .pose file
-  bool meanPose = false;  // the paper's Mean baseline: the speaker's mean pose throughout
+  // Instead of the pose model, one of the paper's baselines: "mean" (the
+  // speaker's mean pose throughout, from poseModel's statistics), "random"
+  // or "nn" (real poses from the speaker's training clips in `dataset`).
+  std::string poseBaseline;
+  std::string dataset;
   std::string faceModel;  // a PGFace .face file
   std::string speaker;
   double fps = 30;        // the video's

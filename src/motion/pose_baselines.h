@@ -9,9 +9,11 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "src/core/npy.h"
+#include "src/data/dataset.h"
 
 namespace posetalk {
 
@@ -20,9 +22,24 @@ struct PoseCorpus {
   std::vector<NpyArray> features, poses;
 };
 
+// A speaker's training clips, normalized with the dataset's feature
+// statistics and the speaker's pose statistics.
+PoseCorpus readPoseCorpus(const std::string& datasetDir, const DatasetInfo& info, const DatasetSpeaker& speaker);
+// The dataset's feature statistics applied to any [T, D] array.
+NpyArray normalizeColumns(const NpyArray& a, const std::vector<double>& mean, const std::vector<double>& sd);
+std::vector<double> featureMean(const DatasetInfo& info), featureStd(const DatasetInfo& info);
+std::vector<double> poseMean(const DatasetSpeaker& s), poseStd(const DatasetSpeaker& s);
+
 std::vector<float> meanPoseBaseline(size_t frames);
 std::vector<float> randomPoseBaseline(const PoseCorpus& corpus, size_t frames, uint64_t seed);
 // `features` [frames, D] normalized; candidate windows every `stride` frames.
 std::vector<float> nearestNeighbourPoses(const PoseCorpus& corpus, const NpyArray& features, size_t stride = 16);
+
+// A sequence of any length for `posetalk synth`: "random" or "nn", window
+// by window of `window` frames (each its own draw or neighbour, as in the
+// evaluation; the last window shorter). The joins jump: these are
+// baselines, not motion models.
+std::vector<float> baselineSequence(const std::string& method, const PoseCorpus& corpus, const NpyArray& features,
+                                    size_t window, uint64_t seed);
 
 }  // namespace posetalk

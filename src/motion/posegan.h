@@ -49,6 +49,7 @@ struct PoseModelSpeaker {
 struct TrainedModelInfo {
   std::string featureType;
   int fpsNum = 30, fpsDen = 1;
+  double fps() const { return double(fpsNum) / fpsDen; }
   std::vector<float> featureMean, featureStd;
   int epochs = 0;             // trained
   int bestEpoch = 0;
