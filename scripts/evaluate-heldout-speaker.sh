@@ -12,6 +12,7 @@ POSETALK=${POSETALK:-build/posetalk}
 WORK=${WORK:-build/heldout}
 MODELS=${MODELS:-models}
 THREADS=${THREADS:-2}
+mkdir -p "$WORK"
 if [ ! -d "$WORK/speakers" ]; then
   "$POSETALK" dataset synth -o "$WORK/speakers.new" --speakers 5 --minutes 10 --seed 0 --force
   # 4.3 minutes in 20 s clips: the 7/1/2 split leaves about 3 minutes to train on.

@@ -1,2 +1,6 @@
-# vid2vid: the Chan-style image-to-image generator (LibTorch) -- issue 6.
-add_library(posetalk_vid2vid INTERFACE)
+# vid2vid: the Chan-style image-to-image generator from rendered heads to a
+# person's real-looking frames (LibTorch, only in vid2vid.cpp), and its
+# evaluation (image_metrics.cpp, no torch).
+find_package(Torch REQUIRED)
+add_library(posetalk_vid2vid vid2vid.cpp image_metrics.cpp)
+target_link_libraries(posetalk_vid2vid PUBLIC posetalk_core PRIVATE ${TORCH_LIBRARIES} posetalk_warnings)

@@ -117,7 +117,7 @@ void addTrainCommands(CLI::App& train) {
 
 void addFinetuneCommand(CLI::App& app) {
   struct Options {
-    std::string dataset, speaker, poseInit, faceInit, output;
+    std::string dataset, speaker, poseInit, faceInit, output, poseEpoch = "last";
     int epochs = 20, batch = 16;
   };
   auto o = std::make_shared<Options>();
@@ -133,6 +133,11 @@ void addFinetuneCommand(CLI::App& app) {
   cmd->add_option("-o,--output", o->output, "The folder for the two models")->required();
   cmd->add_option("--epochs", o->epochs, "Epochs of each fine-tuning")->check(CLI::Range(1, 10000))->capture_default_str();
   cmd->add_option("--batch", o->batch, "Batch size")->check(CLI::Range(1, 4096))->capture_default_str();
+  cmd->add_option("--pose-epoch", o->poseEpoch,
+                  "Which PoseGAN epoch to keep: last, or best on validation (L_pose on a few validation\n"
+                  "seconds favours the pretrained average motion over the person's style)")
+      ->check(CLI::IsMember({"last", "best"}))
+      ->capture_default_str();
   cmd->callback([o] {
     applyGlobalOptions();
     std::filesystem::create_directories(o->output);
@@ -143,6 +148,7 @@ void addFinetuneCommand(CLI::App& app) {
     pose.output = (std::filesystem::path(o->output) / ("posegan-" + o->speaker + ".pose")).string();
     pose.epochs = o->epochs;
     pose.batch = o->batch;
+    pose.keepLast = o->poseEpoch == "last";
     pose.seed = globalOptions().seed;
     pose.threads = globalOptions().threads;
     {

@@ -292,7 +292,7 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
       }
     }
     report.validationLoss = sum / double(validation.size());
-    if (report.validationLoss < checkpoint.bestLoss) {
+    if (report.validationLoss < checkpoint.bestLoss || o.keepLast) {
       checkpoint.bestLoss = report.validationLoss;
       checkpoint.bestEpoch = epoch;
       torchutil::copyParameters(*g, *bestG);

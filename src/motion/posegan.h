@@ -75,6 +75,10 @@ struct PoseTrainOptions {
   uint64_t seed = 0;
   int threads = 0;
   size_t maxWindows = 0;  // per epoch, 0 = all (quick runs)
+  // Keep the last epoch instead of the best on validation. For fine-tuning
+  // on a few minutes: L_pose on one short validation clip rewards staying
+  // near the pretrained average motion, not the person's style.
+  bool keepLast = false;
 };
 
 struct TrainProgress {  // shared by every trainer
@@ -85,7 +89,7 @@ struct TrainProgress {  // shared by every trainer
 };
 
 // Trains (or resumes from "<output>.ckpt"), keeps the best epoch on the
-// validation clips, writes the model file atomically and removes the
+// validation clips (or the last), writes the model file atomically and removes the
 // checkpoint. Deterministic for a given seed and thread count.
 PoseModelInfo trainPoseGan(const PoseTrainOptions& options, const std::function<void(const TrainProgress&)>& progress);
 
