@@ -18,3 +18,6 @@ add_executable(bench_motion bench_motion.cpp)
 target_compile_definitions(bench_motion PRIVATE POSETALK_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 target_link_libraries(bench_motion PRIVATE posetalk_motion posetalk_data posetalk_audio posetalk_face posetalk_core
                       posetalk_warnings)
+
+add_executable(bench_vid2vid bench_vid2vid.cpp)
+target_link_libraries(bench_vid2vid PRIVATE posetalk_vid2vid posetalk_app_support posetalk_core posetalk_warnings)

@@ -87,4 +87,17 @@ void writeFrame(const std::string& path, const Framebuffer& fb) {
   out.commit();
 }
 
+void writeRgb8(const std::string& path, const uint8_t* rgb, int width, int height) {
+  const std::string ext = lowerExtension(path);
+  if (ext != ".png" && ext != ".jpg" && ext != ".jpeg") fail("{}: unknown image type {}, expected .png or .jpg", path, ext);
+  AtomicOutput out(path);
+  auto writer = OIIO::ImageOutput::create(path);
+  if (!writer) fail("{}: OpenImageIO cannot write this type ({})", path, OIIO::geterror());
+  const OIIO::ImageSpec spec(width, height, 3, OIIO::TypeDesc::UINT8);
+  bool ok = writer->open(out.temp(), spec) && writer->write_image(OIIO::TypeDesc::UINT8, rgb);
+  ok = writer->close() && ok;
+  if (!ok) fail("{}: cannot be written ({})", path, writer->geterror());
+  out.commit();
+}
+
 }  // namespace posetalk

@@ -17,6 +17,9 @@ namespace posetalk {
 // when the framebuffer has the mask AOV; colours already include the background.
 void writeFrame(const std::string& path, const Framebuffer& fb);
 
+// An 8-bit RGB image (rows top first) as PNG or JPEG.
+void writeRgb8(const std::string& path, const uint8_t* rgb, int width, int height);
+
 // Linear to 8-bit sRGB, as the MP4 writer wants its frames (RGB, rows top first).
 void toSrgb8(const Framebuffer& fb, std::vector<uint8_t>& rgb);
 

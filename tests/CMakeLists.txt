@@ -31,3 +31,7 @@ target_compile_definitions(golden_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOUR
                            POSETALK_BINARY_DIR="${CMAKE_BINARY_DIR}")
 target_compile_definitions(face_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(face_test PRIVATE PkgConfig::MATIO)
+posetalk_test(vid2vid_test vid2vid_test.cpp)
+find_package(Torch REQUIRED)
+target_link_libraries(vid2vid_test PRIVATE posetalk_vid2vid ${TORCH_LIBRARIES})
+target_compile_definitions(vid2vid_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -152,7 +152,7 @@ TEST(Synth, TakesAnyAudioFile) {
 
 TEST(Cli, EverySubcommandHasHelp) {
   for (std::string cmd : {"", "synth", "mux", "render", "features", "dataset", "dataset synth",
-                          "dataset import", "dataset check", "dataset info", "train", "train posegan", "train pgface", "finetune", "predict", "eval", "figures",
+                          "dataset import", "dataset check", "dataset info", "train", "train posegan", "train pgface", "train vid2vid", "dataset render-video", "eval vid2vid", "finetune", "predict", "eval", "figures",
                           "model", "model info", "model import"}) {
     test::CommandResult r = test::posetalk(cmd + " --help");
     EXPECT_EQ(r.exitCode, 0) << cmd;
@@ -161,7 +161,7 @@ TEST(Cli, EverySubcommandHasHelp) {
 }
 
 TEST(Cli, UnbuiltCommandsSaySoAndFail) {
-  for (std::string cmd : {"train vid2vid", "figures"}) {
+  for (std::string cmd : {"figures"}) {
     test::CommandResult r = test::posetalk(cmd + " --anything");
     EXPECT_NE(r.exitCode, 0) << cmd;
     ASSERT_EQ(r.errLines().size(), 1u) << r.err;

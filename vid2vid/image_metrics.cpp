@@ -13,7 +13,7 @@ namespace posetalk {
 namespace {
 
 // Separable 11-tap Gaussian (sigma 1.5) over the positions where it fits.
-std::vector<double> blur(const std::vector<double>& x, int w, int h) {
+std::vector<double> blur(const std::vector<double>& image, int w, int h) {
   static const std::vector<double> kernel = [] {
     std::vector<double> k(11);
     double sum = 0;
@@ -26,7 +26,7 @@ std::vector<double> blur(const std::vector<double>& x, int w, int h) {
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < ow; ++x) {
       double s = 0;
-      for (int k = 0; k < 11; ++k) s += kernel[size_t(k)] * x[size_t(y) * size_t(w) + size_t(x + k)];
+      for (int k = 0; k < 11; ++k) s += kernel[size_t(k)] * image[size_t(y) * size_t(w) + size_t(x + k)];
       rows[size_t(y) * size_t(ow) + size_t(x)] = s;
     }
   }

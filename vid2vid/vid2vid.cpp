@@ -391,6 +391,6 @@ void Vid2VidGenerator::next(const uint8_t* render, int width, int height, std::v
   }
 }
 
-void Vid2VidGenerator::reset() { impl_->previousRender = {}, impl_->previousOutput = {}; }
+void Vid2VidGenerator::reset() { impl_->previousRender = torch::Tensor(), impl_->previousOutput = torch::Tensor(); }
 
 }  // namespace posetalk

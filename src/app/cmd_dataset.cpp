@@ -13,6 +13,8 @@
 #include "src/data/dataset.h"
 #include "src/data/synthetic_dataset.h"
 #include "src/data/tracker_import.h"
+#include "src/app/head_video.h"
+#include "src/app/vid2vid_frames.h"
 #include "src/eval/dataset_checks.h"
 #include "src/face/builtin_head.h"
 #include "src/face/model_file.h"
@@ -102,6 +104,29 @@ void addSynth(CLI::App& dataset) {
     for (const DatasetSpeaker& sp : info.speakers) clips += sp.clips.size(), minutes += minutesOf(sp, info.fps());
     say(fmt::format("wrote {}: {} speakers, {} clips, {:.1f} minutes at {} fps", dir, info.speakers.size(), clips,
                     minutes, info.fps()));
+  });
+}
+
+void addRenderVideo(CLI::App& dataset) {
+  struct Options {
+    std::string dataset, speaker;
+    HeadVideoOptions scene;
+    bool force = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = dataset.add_subcommand(
+      "render-video",
+      "Give a synthetic speaker's clips a video (<clip>/video.mp4, with the clip's audio): its\n"
+      "poses and coefficients rendered with a scene, for vid2vid to learn from. Use a richer scene\n"
+      "than the one vid2vid's conditioning frames get, e.g. scenes/vid2vid-target.json.");
+  cmd->add_option("--data", o->dataset, "The dataset folder")->required();
+  cmd->add_option("--speaker", o->speaker, "Whose clips")->required();
+  addSceneOptions(*cmd, o->scene);
+  cmd->add_flag("--force", o->force, "Replace videos the clips already have");
+  cmd->callback([o] {
+    applyGlobalOptions();
+    const int n = renderClipVideos(o->dataset, o->speaker, o->scene, o->force);
+    say(fmt::format("wrote {} videos for {} in {}", n, o->speaker, o->dataset));
   });
 }
 
@@ -204,6 +229,7 @@ void addInfo(CLI::App& dataset) {
 void addDatasetCommands(CLI::App& dataset) {
   addSynth(dataset);
   addImport(dataset);
+  addRenderVideo(dataset);
   addCheck(dataset);
   addInfo(dataset);
 }

@@ -5,11 +5,58 @@
 
 #include "src/app/commands.h"
 #include "src/app/encoding_options.h"
+#include "src/app/head_video.h"
+#include "src/app/vid2vid_frames.h"
+#include "src/core/atomic_output.h"
 #include "src/core/error.h"
 #include "src/data/dataset.h"
 #include "src/eval/model_eval.h"
 
 namespace posetalk {
+
+namespace {
+
+void addVid2VidEval(CLI::App& eval) {
+  struct Options {
+    Vid2VidFrameOptions frames;
+    std::string model, perFrame, out;
+  };
+  auto o = std::make_shared<Options>();
+  o->frames.maxFrames = 240;
+  o->frames.runLength = 24;
+  CLI::App* cmd = eval.add_subcommand(
+      "vid2vid",
+      "vid2vid on a speaker's held-out (test) clips: PSNR and SSIM of the generated frames against\n"
+      "the video's, beside the identity mapping (the rendering itself) and the per-frame generator,\n"
+      "and a temporal stability figure (flicker: the mean difference between the generated and\n"
+      "the real frame-to-frame change). Prints Markdown; --out also writes vid2vid.md and vid2vid.csv.");
+  cmd->add_option("--data", o->frames.dataset, "The dataset folder")->required();
+  cmd->add_option("--speaker", o->frames.speaker, "Whose clips")->required();
+  cmd->add_option("--generator", o->model, "The generator (a posetalk vid2vid model or TorchScript)")->required();
+  cmd->add_option("--per-frame-generator", o->perFrame, "The per-frame generator to compare (train vid2vid --per-frame)");
+  addSceneOptions(*cmd, o->frames.conditioning);
+  cmd->add_option("--frames", o->frames.maxFrames, "Held-out frames to score (in runs of 24)")
+      ->check(CLI::Range(2, 1000000))
+      ->capture_default_str();
+  cmd->add_option("--out", o->out, "A folder for vid2vid.md and vid2vid.csv");
+  cmd->callback([o] {
+    applyGlobalOptions();
+    Vid2VidFrameOptions f = o->frames;
+    f.splits = {Split::Test};
+    const Vid2VidData data = loadVid2VidFrames(f);
+    const std::vector<Vid2VidScore> scores = evaluateVid2Vid(data, o->model, o->perFrame);
+    const std::string md = vid2vidMarkdown(scores);
+    std::printf("%s", md.c_str());
+    std::fflush(stdout);
+    if (!o->out.empty()) {
+      std::filesystem::create_directories(o->out);
+      writeFileAtomically((std::filesystem::path(o->out) / "vid2vid.md").string(), md);
+      writeFileAtomically((std::filesystem::path(o->out) / "vid2vid.csv").string(), vid2vidCsv(scores));
+    }
+  });
+}
+
+}  // namespace
 
 void addEvalCommand(CLI::App& app) {
   auto o = std::make_shared<ModelEvalOptions>();
@@ -24,7 +71,7 @@ void addEvalCommand(CLI::App& app) {
       "from the true poses), Table 4 (a CNN speaker classifier's confidence in the true speaker\n"
       "for every method's poses) and the audio-visual offset of PGFace's mouth. Model paths may\n"
       "contain {speaker}. Prints Markdown; --out also writes eval.md and table1-4.csv.");
-  cmd->add_option("--data", o->dataset, "The dataset folder")->required();
+  cmd->add_option("--data", o->dataset, "The dataset folder (required)");
   cmd->add_option("--posegan", o->posegan, "PoseGAN model(s), e.g. 'models/posegan-{speaker}.pose'");
   cmd->add_option("--cnn", o->cnn, "CNN baseline model(s) (train posegan --no-gan)");
   cmd->add_option("--pgface", o->pgface, "PGFace model");
@@ -37,8 +84,11 @@ void addEvalCommand(CLI::App& app) {
       ->check(CLI::Range(0, 1000))
       ->capture_default_str();
   cmd->add_flag("!--no-table1", o->coupling, "Skip Table 1");
-  cmd->callback([o, out] {
+  addVid2VidEval(*cmd);
+  cmd->callback([cmd, o, out] {
+    if (cmd->got_subcommand("vid2vid")) return;
     applyGlobalOptions();
+    if (o->dataset.empty()) fail("eval: --data is required");
     o->seed = globalOptions().seed;
     const DatasetInfo data = readDataset(o->dataset);
     for (const std::string& name : o->speakers) {

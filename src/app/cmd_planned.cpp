@@ -18,7 +18,6 @@ struct Planned {
 };
 
 constexpr Planned kPlanned[] = {
-    {"train", "vid2vid", "Train the image-to-image generator on a speaker's video", "learning, issue 6"},
     {nullptr, "figures", "Make the paper's figures from evaluation results", "evaluation, issue 5"},
 };
 

@@ -25,6 +25,7 @@
 #include "src/data/speech_synthesizer.h"
 #include "src/motion/learned_motion.h"
 #include "src/motion/loudness_motion.h"
+#include "vid2vid/vid2vid.h"
 
 namespace posetalk {
 namespace {
@@ -75,7 +76,7 @@ std::string shippedModel(const std::string& file, const char* option) {
 void addSynthCommand(CLI::App& app) {
   struct Options {
     std::string audio, text, output;
-    std::string speaker = "ada", poseModel = "posegan", faceModel = "pgface", data;
+    std::string speaker = "ada", poseModel = "posegan", faceModel = "pgface", data, vid2vid;
     HeadVideoOptions video;
     int width = 0, height = 0;
     EncodingOptions encoding;
@@ -105,6 +106,9 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--face-model", o->faceModel,
                   "pgface (the shipped model), loudness (the jaw follows the loudness), or a .face file")
       ->capture_default_str();
+  cmd->add_option("--vid2vid", o->vid2vid,
+                  "Refine every rendered frame with this image-to-image generator (train vid2vid, or a\n"
+                  "TorchScript module: forward(render_t, render_prev, generated_prev), [1,3,H,W] in [-1,1])");
   addSceneOptions(*cmd, o->video);
   cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
@@ -116,6 +120,12 @@ void addSynthCommand(CLI::App& app) {
     if (o->width) video.overrides.push_back("camera.width=" + std::to_string(o->width));
     if (o->height) video.overrides.push_back("camera.height=" + std::to_string(o->height));
     HeadVideo head(video);  // a bad scene or model fails here, before any work
+    std::unique_ptr<Vid2VidGenerator> refine;
+    std::vector<uint8_t> refined;
+    if (!o->vid2vid.empty()) {
+      refine = std::make_unique<Vid2VidGenerator>(o->vid2vid);
+      refine->check(head.scene().render.camera.width, head.scene().render.camera.height);
+    }
     std::unique_ptr<TemporarySpeechFile> speech;
     std::string audioPath = o->audio;
     if (audioPath.empty()) {
@@ -149,15 +159,19 @@ void addSynthCommand(CLI::App& app) {
     job.progressLabel = "synth";
     job.frameAt = [&](int64_t i) {
       const FrameMotion m = motion.frame(i);
-      return head.renderRgb8(i, m.pose, m.identity, jaw ? jaw->frame(i).expression : m.expression);
+      const uint8_t* rgb = head.renderRgb8(i, m.pose, m.identity, jaw ? jaw->frame(i).expression : m.expression);
+      if (!refine) return rgb;
+      refine->next(rgb, job.width, job.height, refined);  // frames come in order: the temporal input is the last one
+      return static_cast<const uint8_t*>(refined.data());
     };
     MuxResult r = runMux(job);
     if (!ProgressBar::quiet()) {
       std::fprintf(stderr,
-                   "wrote %s: %lld frames, %.3f s (speaker %s; pose: %s; face: %s)\n", o->output.c_str(),
+                   "wrote %s: %lld frames, %.3f s (speaker %s; pose: %s; face: %s%s%s)\n", o->output.c_str(),
                    static_cast<long long>(r.frames), r.videoSeconds, o->speaker.c_str(),
                    learned.poseModel.empty() || pm == "mean" ? pm.c_str() : learned.poseModel.c_str(),
-                   loudness ? "loudness-driven jaw" : learned.faceModel.c_str());
+                   loudness ? "loudness-driven jaw" : learned.faceModel.c_str(), refine ? "; vid2vid: " : "",
+                   o->vid2vid.c_str());
     }
   });
 }

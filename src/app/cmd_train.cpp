@@ -5,6 +5,9 @@
 
 #include "src/app/commands.h"
 #include "src/app/encoding_options.h"
+#include "src/app/head_video.h"
+#include "src/app/vid2vid_frames.h"
+#include "renderer/image_output.h"
 #include "src/audio/speech_features.h"
 #include "src/core/error.h"
 #include "src/core/progress.h"
@@ -72,10 +75,87 @@ void addPgFace(CLI::App& train) {
   });
 }
 
+void addVid2Vid(CLI::App& train) {
+  struct Options {
+    Vid2VidTrainOptions train;
+    Vid2VidFrameOptions frames;
+    int sampleEvery = 100;
+    bool perFrame = false;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = train.add_subcommand(
+      "vid2vid",
+      "Train the image-to-image generator (Chan et al.) that turns posetalk's renderings of a\n"
+      "speaker into their video's frames: the speaker's clips' videos (<clip>/video.mp4) against\n"
+      "their poses and coefficients rendered with the conditioning scene (the default scene unless\n"
+      "--scene) at the video's size. pix2pixHD's global generator with temporal smoothing,\n"
+      "multi-scale PatchGANs, feature matching and an L1 term weighted up at the mouth. Progress\n"
+      "with losses and ETA; a checkpoint every 50 iterations (a killed run resumes); sample strips\n"
+      "(rendering | generated | video) in OUTPUT.samples/.");
+  cmd->add_option("--data", o->frames.dataset, "The dataset folder")->required();
+  cmd->add_option("--speaker", o->frames.speaker, "Whose video")->required();
+  cmd->add_option("-o,--output", o->train.output, "The model file to write")->required();
+  addSceneOptions(*cmd, o->frames.conditioning);
+  cmd->add_option("--iterations", o->train.iterations, "Training iterations")->check(CLI::Range(1, 10000000))->capture_default_str();
+  cmd->add_option("--batch", o->train.batch, "Frame pairs per iteration")->check(CLI::Range(1, 256))->capture_default_str();
+  cmd->add_option("--lr", o->train.learningRate, "Adam's learning rate")->check(CLI::Range(1e-7, 1.0))->capture_default_str();
+  cmd->add_option("--frames", o->frames.maxFrames, "Training frames, spread over the clips (runs of 8)")
+      ->check(CLI::Range(2, 1000000))
+      ->capture_default_str();
+  cmd->add_option("--width", o->train.config.width, "Channels of the generator's first layer")->check(CLI::Range(1, 256))->capture_default_str();
+  cmd->add_option("--downsampling", o->train.config.downsampling, "Strided convolutions (frame sizes: multiples of 2^this)")
+      ->check(CLI::Range(0, 6))
+      ->capture_default_str();
+  cmd->add_option("--blocks", o->train.config.residualBlocks, "Residual blocks")->check(CLI::Range(0, 64))->capture_default_str();
+  cmd->add_flag("--per-frame", o->perFrame, "No temporal smoothing: each frame from its rendering alone (the baseline)");
+  cmd->add_option("--mouth-weight", o->train.mouthWeight, "Extra L1 weight in the mouth's box")->capture_default_str();
+  cmd->add_option("--samples-every", o->sampleEvery, "Write a sample strip every N iterations (0: never)")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
+  cmd->callback([o] {
+    applyGlobalOptions();
+    Vid2VidTrainOptions t = o->train;
+    t.config.temporal = !o->perFrame;
+    t.seed = globalOptions().seed;
+    t.threads = globalOptions().threads;
+    t.speaker = o->frames.speaker;
+    t.dataset = std::filesystem::path(o->frames.dataset).lexically_normal().filename().string();
+    Vid2VidFrameOptions f = o->frames;
+    f.splits = {Split::Train};
+    const Vid2VidData data = loadVid2VidFrames(f);
+    const std::string samples = t.output + ".samples";
+    if (o->sampleEvery > 0) std::filesystem::create_directories(samples);
+    ProgressBar bar("train vid2vid", t.iterations, "iterations", true);
+    bool first = true;
+    trainVid2Vid(
+        t, data,
+        [&](const Vid2VidProgress& p) {
+          if (first && p.resumed && !ProgressBar::quiet()) {
+            std::fprintf(stderr, "resuming at iteration %d from %s.ckpt\n", p.iteration - 1, t.output.c_str());
+          }
+          first = false;
+          bar.update(p.iteration);
+          if (!ProgressBar::quiet() && (p.iteration % 50 == 0 || p.iteration == p.iterations)) {
+            std::fprintf(stderr, "\riteration %d/%d: G %.4f D %.4f L1 %.4f\n", p.iteration, p.iterations, p.generatorLoss,
+                         p.discriminatorLoss, p.l1);
+          }
+        },
+        [&](int iteration, const std::vector<uint8_t>& rgb, int w, int h) {
+          writeRgb8(fmt::format("{}/iter_{:07d}.png", samples, iteration), rgb.data(), w, h);
+        },
+        o->sampleEvery);
+    bar.finish();
+    if (!ProgressBar::quiet()) {
+      std::fprintf(stderr, "wrote %s (%dx%d frames, %zu runs)\n", t.output.c_str(), data.width, data.height, data.runs.size());
+    }
+  });
+}
+
 }  // namespace
 
 void addTrainCommands(CLI::App& train) {
   addPgFace(train);
+  addVid2Vid(train);
   auto o = std::make_shared<PoseTrainOptions>();
   auto cnn = std::make_shared<bool>(false);
   CLI::App* cmd = train.add_subcommand(

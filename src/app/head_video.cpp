@@ -1,5 +1,8 @@
 #include "src/app/head_video.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "renderer/image_output.h"
 #include "src/app/commands.h"
 #include "src/app/head_rendering.h"
@@ -52,8 +55,28 @@ const Framebuffer& HeadVideo::render(int64_t index, const HeadPose& pose, const 
   }
   model_.evaluateExpression(neutral_.data(), expression.data(), vertices_.data());
   renderer_->setHead(vertices_.data(), poseToTransform(pose));
+  pose_ = pose;
   renderer_->render(uint32_t(index), frame_, aovs);
   return frame_;
+}
+
+std::array<int, 4> HeadVideo::regionBox(const std::string& region, float margin) const {
+  const auto it = model_.regions.find(region);
+  if (it == model_.regions.end() || it->second.empty() || vertices_.size() == 0) return {0, 0, 0, 0};
+  const Eigen::Affine3f toCamera = poseToTransform(pose_);
+  const PinholeCamera& camera = scene_.render.camera;
+  float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
+  for (uint32_t v : it->second) {
+    const Eigen::Vector3f p = toCamera * Eigen::Vector3f(vertices_[3 * v], vertices_[3 * v + 1], vertices_[3 * v + 2]);
+    if (p.z() <= 0) continue;
+    const Eigen::Vector2f q = camera.project(p);
+    x0 = std::min(x0, q.x()), y0 = std::min(y0, q.y()), x1 = std::max(x1, q.x()), y1 = std::max(y1, q.y());
+  }
+  if (x1 < x0) return {0, 0, 0, 0};
+  const float mx = margin * (x1 - x0), my = margin * (y1 - y0);
+  auto clampTo = [](float v, int hi) { return std::clamp(int(std::lround(v)), 0, hi); };
+  return {clampTo(x0 - mx, camera.width), clampTo(y0 - my, camera.height), clampTo(x1 + mx, camera.width),
+          clampTo(y1 + my, camera.height)};
 }
 
 const uint8_t* HeadVideo::renderRgb8(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,

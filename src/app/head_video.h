@@ -4,6 +4,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,6 +35,11 @@ class HeadVideo {
   // Renders frame `index` of a face with these coefficients in this pose.
   const Framebuffer& render(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,
                             const Eigen::VectorXf& expression, uint32_t aovs = kAovNone);
+  // The image box (x0, y0, x1, y1; pixels, clamped to the frame) around a
+  // region of the model ("lips", "lower_face", ...) as last rendered,
+  // grown by `margin` of its size on each side; all zero if the model has
+  // no such region or it is off screen.
+  std::array<int, 4> regionBox(const std::string& region, float margin = 0.25f) const;
   // The same, as 8-bit sRGB for the MP4 writer.
   const uint8_t* renderRgb8(int64_t index, const HeadPose& pose, const Eigen::VectorXf& identity,
                             const Eigen::VectorXf& expression);
@@ -45,6 +51,7 @@ class HeadVideo {
   Eigen::VectorXf vertices_;
   Eigen::VectorXf identity_, neutral_;  // the last identity and its neutral face
   Framebuffer frame_;
+  HeadPose pose_;  // of the last render
   std::vector<uint8_t> rgb_;
 };
 

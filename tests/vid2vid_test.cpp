@@ -1,0 +1,261 @@
+// vid2vid/: image metrics, the generator's training (determinism, resuming,
+// learning a mapping), model files and TorchScript modules, and the CLI:
+// dataset render-video -> train vid2vid -> eval vid2vid -> synth --vid2vid.
+#include <gtest/gtest.h>
+#include <torch/script.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "src/core/error.h"
+#include "src/video/video_reader.h"
+#include "tests/test_support.h"
+#include "vid2vid/vid2vid.h"
+
+namespace posetalk {
+namespace {
+
+namespace fs = std::filesystem;
+using test::quote;
+
+TEST(Vid2VidMetrics, PsnrAndSsimOnKnownImages) {
+  const int w = 24, h = 20;
+  std::vector<uint8_t> a(size_t(w) * h * 3), b;
+  for (size_t i = 0; i < a.size(); ++i) a[i] = uint8_t((i * 37) % 200 + 20);
+  EXPECT_EQ(psnr(a, a), 100.0);
+  EXPECT_NEAR(ssim(a.data(), a.data(), w, h), 1.0, 1e-9);
+  b = a;
+  for (uint8_t& v : b) v = uint8_t(v + 10);  // MSE 100
+  EXPECT_NEAR(psnr(a, b), 10 * std::log10(255.0 * 255.0 / 100.0), 1e-9);
+  // A brightness shift keeps the structure; scrambling it does not.
+  std::vector<uint8_t> c = a;
+  std::reverse(c.begin(), c.end());
+  const double shifted = ssim(a.data(), b.data(), w, h), scrambled = ssim(a.data(), c.data(), w, h);
+  EXPECT_GT(shifted, 0.9);
+  EXPECT_LT(scrambled, 0.5);
+  EXPECT_NEAR(ssim(a.data(), c.data(), w, h), ssim(c.data(), a.data(), w, h), 1e-12);
+  EXPECT_THROW(ssim(a.data(), a.data(), 8, 8), Error);
+}
+
+// Runs of a bright square moving over a gradient; the target is the
+// rendering's negative, brighter at the "mouth" box.
+Vid2VidData toyData(int runs, int frames, int size = 16) {
+  Vid2VidData d;
+  d.width = d.height = size;
+  for (int r = 0; r < runs; ++r) {
+    Vid2VidRun run;
+    for (int f = 0; f < frames; ++f) {
+      for (int y = 0; y < size; ++y) {
+        for (int x = 0; x < size; ++x) {
+          const int sx = (r * 3 + f) % (size - 4), inside = x >= sx && x < sx + 4 && y >= 4 && y < 8;
+          for (int c = 0; c < 3; ++c) {
+            const uint8_t v = uint8_t(inside ? 230 : 10 * x + 5 * y + 20 * c);
+            run.renders.push_back(v);
+            run.targets.push_back(uint8_t(255 - v));
+          }
+        }
+      }
+      run.mouth.push_back({4, 8, 12, 12});
+    }
+    d.runs.push_back(run);
+  }
+  return d;
+}
+
+Vid2VidTrainOptions toyOptions(const std::string& output, int iterations) {
+  Vid2VidTrainOptions o;
+  o.output = output;
+  o.config.width = 4;
+  o.config.downsampling = 1;
+  o.config.residualBlocks = 1;
+  o.iterations = iterations;
+  o.batch = 2;
+  o.learningRate = 2e-3;
+  o.checkpointEvery = 2;
+  o.threads = 1;
+  o.seed = 3;
+  return o;
+}
+
+TEST(Vid2VidTraining, DeterministicResumesAndLearns) {
+  test::ScratchDir dir;
+  const Vid2VidData data = toyData(3, 4);
+  trainVid2Vid(toyOptions(dir / "a.v2v", 6), data, {});
+  trainVid2Vid(toyOptions(dir / "b.v2v", 6), data, {});
+  EXPECT_EQ(test::readFile(dir / "a.v2v"), test::readFile(dir / "b.v2v"));
+  EXPECT_FALSE(fs::exists(dir / "a.v2v.ckpt"));
+
+  // Stopped after iteration 3 (the checkpoint holds 2), then run again: the same bytes.
+  struct Stop {};
+  EXPECT_THROW(trainVid2Vid(toyOptions(dir / "c.v2v", 6), data,
+                            [](const Vid2VidProgress& p) {
+                              if (p.iteration == 3) throw Stop{};
+                            }),
+               Stop);
+  ASSERT_TRUE(fs::exists(dir / "c.v2v.ckpt"));
+  EXPECT_FALSE(fs::exists(dir / "c.v2v"));
+  bool resumed = false;
+  trainVid2Vid(toyOptions(dir / "c.v2v", 6), data, [&](const Vid2VidProgress& p) { resumed = resumed || p.resumed; });
+  EXPECT_TRUE(resumed);
+  EXPECT_EQ(test::readFile(dir / "a.v2v"), test::readFile(dir / "c.v2v"));
+
+  // Long enough to learn the negative: well above the identity mapping.
+  std::vector<int> sampled;
+  trainVid2Vid(toyOptions(dir / "d.v2v", 150), data, {},
+               [&](int i, const std::vector<uint8_t>& rgb, int w, int h) {
+                 EXPECT_EQ(w, 3 * data.width);
+                 EXPECT_EQ(h, data.height);
+                 EXPECT_EQ(rgb.size(), size_t(w) * size_t(h) * 3);
+                 sampled.push_back(i);
+               },
+               50);
+  EXPECT_EQ(sampled, (std::vector<int>{50, 100, 150}));
+  const auto scores = evaluateVid2Vid(data, dir / "d.v2v", "");
+  ASSERT_EQ(scores.size(), 2u);
+  EXPECT_GT(scores[1].psnr, scores[0].psnr + 6) << scores[0].psnr << " vs " << scores[1].psnr;
+  Vid2VidGenerator g(dir / "d.v2v");
+  EXPECT_TRUE(g.info().config.temporal);
+  EXPECT_EQ(g.info().config.width, 4);
+  EXPECT_EQ(g.info().trainedWidth, 16);
+}
+
+TEST(Vid2VidGenerator, BadFilesAndSizesAreClearErrors) {
+  test::ScratchDir dir;
+  auto message = [](const std::string& path) {
+    try {
+      Vid2VidGenerator g(path);
+      g.check(16, 16);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(dir / "none.v2v").find("no such vid2vid model"), std::string::npos);
+  std::ofstream(dir / "junk.pt") << "not a model";
+  EXPECT_NE(message(dir / "junk.pt").find("neither a posetalk vid2vid model nor a TorchScript module"), std::string::npos);
+  std::ofstream(dir / "pose.pose") << "POSETALK-POSE-MODEL\n{}\n";
+  EXPECT_NE(message(dir / "pose.pose").find("a POSETALK-POSE-MODEL file, not a vid2vid model"), std::string::npos);
+  trainVid2Vid(toyOptions(dir / "m.v2v", 1), toyData(1, 2), {});
+  const std::string bytes = test::readFile(dir / "m.v2v");
+  std::ofstream(dir / "cut.v2v", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  EXPECT_NE(message(dir / "cut.v2v").find("truncated or damaged vid2vid model weights"), std::string::npos);
+  Vid2VidGenerator g(dir / "m.v2v");
+  try {
+    g.check(17, 16);
+    ADD_FAILURE() << "an odd width passed";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("multiple of 2; 17x16 is not"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Vid2VidGenerator, RunsTorchScriptModulesAndChecksTheirShape) {
+  test::ScratchDir dir;
+  torch::jit::Module negative("Negative");
+  negative.define(R"(
+def forward(self, render, previous_render, previous_generated):
+    return -render
+)");
+  negative.save(dir / "negative.pt");
+  torch::jit::Module wrong("Wrong");
+  wrong.define(R"(
+def forward(self, render, previous_render, previous_generated):
+    return render[:, 0:1]
+)");
+  wrong.save(dir / "wrong.pt");
+
+  Vid2VidGenerator g(dir / "negative.pt");
+  EXPECT_TRUE(g.info().torchScript);
+  g.check(8, 6);
+  std::vector<uint8_t> in(8 * 6 * 3), out;
+  for (size_t i = 0; i < in.size(); ++i) in[i] = uint8_t(i * 5);
+  g.next(in.data(), 8, 6, out);
+  ASSERT_EQ(out.size(), in.size());
+  for (size_t i = 0; i < in.size(); ++i) EXPECT_NEAR(int(out[i]), 255 - int(in[i]), 1) << i;
+  Vid2VidGenerator bad(dir / "wrong.pt");
+  try {
+    bad.check(8, 6);
+    ADD_FAILURE() << "a one-channel output passed";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("expected the same shape"), std::string::npos) << e.what();
+  }
+}
+
+TEST(VideoReader, DecodesWhatTheWriterWrote) {
+  test::ScratchDir dir;
+  test::ffmpeg("-f lavfi -i color=c=red:size=32x24:rate=25 -t 0.4 -c:v libx264 -pix_fmt yuv420p " + quote(dir / "red.mp4"));
+  VideoReader r(dir / "red.mp4");
+  EXPECT_EQ(r.width(), 32);
+  EXPECT_EQ(r.height(), 24);
+  EXPECT_NEAR(r.fps(), 25, 1e-6);
+  std::vector<uint8_t> rgb;
+  int frames = 0;
+  while (r.next(rgb)) {
+    ASSERT_EQ(rgb.size(), 32u * 24 * 3);
+    EXPECT_GT(rgb[0], 200);
+    EXPECT_LT(rgb[1], 40);
+    ++frames;
+  }
+  EXPECT_EQ(frames, 10);
+  std::ofstream(dir / "text.mp4") << "hello";
+  EXPECT_THROW(VideoReader(dir / "text.mp4"), Error);
+  EXPECT_THROW(VideoReader(dir / "missing.mp4"), Error);
+}
+
+TEST(Vid2VidCli, RenderVideoTrainEvaluateAndSynth) {
+  test::ScratchDir dir;
+  const std::string ds = dir / "ds", small = " -D camera.width=32 -D camera.height=32 -D samples=1";
+  ASSERT_EQ(test::posetalk("dataset synth -o " + quote(ds) + " --speakers 1 --minutes 0.3 --clip-seconds 6 -q").exitCode, 0);
+  // Without videos, training says what to do.
+  const std::string train = "train vid2vid --data " + quote(ds) + " --speaker ada -o " + quote(dir / "ada.v2v") +
+                            " --frames 16 --iterations 4 --batch 1 --width 4 --downsampling 1 --blocks 1 --samples-every 2 "
+                            "--threads 1 -q";
+  const auto missing = test::posetalk(train);
+  EXPECT_EQ(missing.exitCode, 1);
+  EXPECT_NE(missing.err.find("video.mp4: missing"), std::string::npos) << missing.err;
+  EXPECT_NE(missing.err.find("dataset render-video"), std::string::npos) << missing.err;
+
+  const auto render = test::posetalk("dataset render-video --data " + quote(ds) + " --speaker ada --scene " +
+                                     quote(std::string(POSETALK_SOURCE_DIR) + "/scenes/vid2vid-target.json") + small + " -q");
+  ASSERT_EQ(render.exitCode, 0) << render.err;
+  const test::MediaProbe p = test::probe(ds + "/ada/clip01/video.mp4");
+  ASSERT_TRUE(p.find("video") && p.find("audio"));
+  EXPECT_EQ(p.find("video")->width, 32);
+
+  const auto trained = test::posetalk(train);
+  ASSERT_EQ(trained.exitCode, 0) << trained.err;
+  EXPECT_TRUE(fs::exists(dir / "ada.v2v.samples/iter_0000004.png"));
+  const auto eval = test::posetalk("eval vid2vid --data " + quote(ds) + " --speaker ada --generator " +
+                                   quote(dir / "ada.v2v") + " --frames 48 --out " + quote(dir / "eval") + " -q");
+  ASSERT_EQ(eval.exitCode, 0) << eval.err;
+  EXPECT_NE(eval.out.find("| Identity (the rendering) |"), std::string::npos) << eval.out;
+  EXPECT_NE(eval.out.find("| Temporal generator |"), std::string::npos) << eval.out;
+  EXPECT_NE(test::readFile(dir / "eval/vid2vid.csv").find("Temporal generator,"), std::string::npos);
+
+  // synth: the frames come from the generator, the sound stays.
+  const std::string synth = "synth --text 'Hello.' --width 32 --height 32 -D samples=1 -q -o ";
+  ASSERT_EQ(test::posetalk(synth + quote(dir / "plain.mp4")).exitCode, 0);
+  const auto refined = test::posetalk(synth + quote(dir / "refined.mp4") + " --vid2vid " + quote(dir / "ada.v2v"));
+  ASSERT_EQ(refined.exitCode, 0) << refined.err;
+  const test::MediaProbe a = test::probe(dir / "plain.mp4"), b = test::probe(dir / "refined.mp4");
+  ASSERT_TRUE(b.find("audio") && b.find("video"));
+  EXPECT_NEAR(a.find("video")->durationSeconds, b.find("video")->durationSeconds, 1e-6);
+  EXPECT_NE(test::readFile(dir / "plain.mp4"), test::readFile(dir / "refined.mp4"));
+  const auto odd = test::posetalk("synth --text 'Hi.' --width 33 --height 32 -q -o " + quote(dir / "odd.mp4") +
+                                  " --vid2vid " + quote(dir / "ada.v2v"));
+  EXPECT_EQ(odd.exitCode, 1);
+  EXPECT_NE(odd.err.find("33x32 is not"), std::string::npos) << odd.err;
+  EXPECT_FALSE(fs::exists(dir / "odd.mp4"));
+}
+
+TEST(Vid2VidCli, SameBytesForAnyThreadCount) {
+  test::ScratchDir dir;
+  trainVid2Vid(toyOptions(dir / "m.v2v", 2), toyData(1, 2), {});
+  const std::string synth = "synth --text 'Hello.' --width 32 --height 32 -D samples=1 -q --vid2vid " + quote(dir / "m.v2v");
+  ASSERT_EQ(test::posetalk(synth + " --threads 1 -o " + quote(dir / "one.mp4")).exitCode, 0);
+  ASSERT_EQ(test::posetalk(synth + " --threads 2 -o " + quote(dir / "two.mp4")).exitCode, 0);
+  EXPECT_EQ(test::readFile(dir / "one.mp4"), test::readFile(dir / "two.mp4"));
+}
+
+}  // namespace
+}  // namespace posetalk
