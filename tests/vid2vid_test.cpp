@@ -8,7 +8,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include "src/app/vid2vid_frames.h"
 #include "src/core/error.h"
+#include "src/data/dataset.h"
 #include "src/video/video_reader.h"
 #include "tests/test_support.h"
 #include "vid2vid/vid2vid.h"
@@ -200,6 +202,64 @@ TEST(VideoReader, DecodesWhatTheWriterWrote) {
   std::ofstream(dir / "text.mp4") << "hello";
   EXPECT_THROW(VideoReader(dir / "text.mp4"), Error);
   EXPECT_THROW(VideoReader(dir / "missing.mp4"), Error);
+}
+
+// An imported clip has no video.mp4 of its own: its frames come from the
+// video it was cut from, starting at the first frame the tracker kept.
+TEST(Vid2VidFrames, ImportedClipsReadTheirSourceVideoFromTheirFirstFrame) {
+  test::ScratchDir dir;
+  const std::string video = dir / "talk.mp4", ds = dir / "ds";
+  test::ffmpeg("-f lavfi -i testsrc=size=32x32:rate=30 -t 2 -c:v libx264 -pix_fmt yuv420p " + quote(video));
+  DatasetInfo settings;
+  settings.model = "builtin";
+  settings.identityDims = 42;
+  settings.expressionDims = 28;
+  for (int k = 0; k < 28; ++k) settings.expressionNames.push_back("e" + std::to_string(k));
+  settings.createdBy = "test";
+  {
+    DatasetBuilder b = DatasetBuilder::create(ds, settings, false);
+    for (const char* name : {"talk_01", "talk_02", "talk_03"}) {
+      const size_t n = 30;
+      ClipArrays a;
+      a.features.shape = {n, 29};
+      a.features.data.assign(n * 29, 0.0f);
+      a.poses.shape = a.posesTracked.shape = {n, 6};
+      for (size_t t = 0; t < n; ++t) a.poses.data.insert(a.poses.data.end(), {0, 0, 0, 0, 0, 650});
+      a.posesTracked = a.poses;
+      a.coefficients.shape = {n, 70};
+      a.coefficients.data.assign(n * 70, 0.0f);
+      b.addClip("pat", name, std::vector<float>(16000, 0.0f), a,
+                {{"video", video}, {"video_frames", std::string(name) == "talk_02" ? "11-40" : "1-30"}});
+    }
+    b.commit();
+  }
+  Vid2VidFrameOptions o;
+  o.dataset = ds;
+  o.speaker = "pat";
+  o.splits = {Split::Train, Split::Validation, Split::Test};
+  o.conditioning.overrides = {"samples=1"};
+  o.maxFrames = 90;
+  o.runLength = 30;
+  const Vid2VidData data = loadVid2VidFrames(o);
+  ASSERT_EQ(data.width, 32);
+  ASSERT_EQ(data.runs.size(), 3u);
+  std::vector<std::vector<uint8_t>> frames;
+  VideoReader r(video);
+  for (std::vector<uint8_t> f; r.next(f);) frames.push_back(f);
+  const size_t bytes = 32 * 32 * 3;
+  const DatasetInfo info = readDataset(ds);
+  for (size_t k = 0; k < 3; ++k) {
+    const size_t first = info.speaker("pat")->clips[k].name == "talk_02" ? 10 : 0;
+    const std::vector<uint8_t> got(data.runs[k].targets.begin(), data.runs[k].targets.begin() + long(bytes));
+    EXPECT_EQ(got, frames[first]) << info.speaker("pat")->clips[k].name;
+  }
+  fs::remove(video);
+  try {
+    loadVid2VidFrames(o);
+    ADD_FAILURE() << "a missing source video passed";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("its source video"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Vid2VidCli, RenderVideoTrainEvaluateAndSynth) {

@@ -1,6 +1,7 @@
 #include "src/app/vid2vid_frames.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 
@@ -32,6 +33,31 @@ void checkModel(const HeadVideo& head, const DatasetInfo& info, const std::strin
          head.model().identityCount(), head.model().expressionCount(), dataset, info.identityDims, info.expressionDims,
          info.model);
   }
+}
+
+// Where a clip's video frames are: its own video.mp4 (render-video), or the
+// video an imported clip was cut from, from the first frame the tracker kept
+// (the source's "video_frames", OpenFace's 1-based numbers).
+struct ClipVideo {
+  std::string path;
+  size_t skip = 0;
+};
+
+ClipVideo clipVideo(const std::string& dataset, const DatasetSpeaker& s, const DatasetClip& c) {
+  const std::string own = clipPath(dataset, s.name, c.name) + "/video.mp4";
+  if (fs::exists(own)) return {own, 0};
+  const auto video = c.source.find("video"), frames = c.source.find("video_frames");
+  if (video != c.source.end() && frames != c.source.end()) {
+    if (!fs::exists(video->second)) {
+      fail("{}/{}: its source video {} is gone (vid2vid learns from it)", s.name, c.name, video->second);
+    }
+    const long first = std::atol(frames->second.c_str());
+    if (first < 1) fail("{}/{}: video_frames {}: expected FIRST-LAST frame numbers", s.name, c.name, frames->second);
+    return {video->second, size_t(first - 1)};
+  }
+  fail("{}: missing: vid2vid learns from the clip's video (for a synthetic speaker make it with "
+       "`posetalk dataset render-video --data {} --speaker {}`)",
+       own, dataset, s.name);
 }
 
 }  // namespace
@@ -75,12 +101,7 @@ Vid2VidData loadVid2VidFrames(const Vid2VidFrameOptions& o) {
   size_t total = 0;
   for (const DatasetClip& c : s.clips) {
     if (std::find(o.splits.begin(), o.splits.end(), c.split) == o.splits.end()) continue;
-    const std::string video = clipPath(o.dataset, s.name, c.name) + "/video.mp4";
-    if (!fs::exists(video)) {
-      fail("{}: missing: vid2vid learns from the clip's video (for a synthetic speaker make it with "
-           "`posetalk dataset render-video --data {} --speaker {}`)",
-           video, o.dataset, s.name);
-    }
+    clipVideo(o.dataset, s, c);  // every video is there before any work
     if (c.frames >= o.runLength) clips.push_back(&c), total += c.frames;
   }
   if (clips.empty()) fail("{}: speaker {} has no clips of at least {} frames in these splits", o.dataset, s.name, o.runLength);
@@ -100,8 +121,12 @@ Vid2VidData loadVid2VidFrames(const Vid2VidFrameOptions& o) {
     }
     offset += c->frames;
     if (starts.empty()) continue;
-    const std::string video = clipPath(o.dataset, s.name, c->name) + "/video.mp4";
+    const ClipVideo source = clipVideo(o.dataset, s, *c);
+    const std::string& video = source.path;
     VideoReader reader(video);
+    for (size_t k = 0; k < source.skip; ++k) {
+      if (!reader.next(frame)) fail("{}: ends before frame {}, where clip {} starts", video, source.skip + 1, c->name);
+    }
     if (!head) {
       data.width = reader.width(), data.height = reader.height();
       HeadVideoOptions scene = o.conditioning;
@@ -120,7 +145,7 @@ Vid2VidData loadVid2VidFrames(const Vid2VidFrameOptions& o) {
     for (size_t begin : starts) {
       Vid2VidRun run;
       for (; t < begin + o.runLength; ++t) {
-        if (!reader.next(frame)) fail("{}: ends at frame {}, its clip has {} frames", video, t, c->frames);
+        if (!reader.next(frame)) fail("{}: ends at frame {}, clip {} has {} frames", video, source.skip + t, c->name, c->frames);
         if (t < begin) continue;
         coefficientsAt(a, t, info.identityDims, id, ex);
         const uint8_t* rgb = head->renderRgb8(int64_t(t), poses[t], id, ex);

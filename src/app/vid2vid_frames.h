@@ -1,6 +1,8 @@
 // The two halves of vid2vid's training pairs, from a dataset speaker's clips:
-//   - the clip's video (DATASET/<speaker>/<clip>/video.mp4), decoded with
-//     libavcodec; for synthetic speakers `dataset render-video` makes it by
+//   - the clip's video, decoded with libavcodec as it is needed:
+//     DATASET/<speaker>/<clip>/video.mp4, or for an imported clip the video
+//     it was cut from (its source's "video" and "video_frames"); for
+//     synthetic speakers `dataset render-video` makes video.mp4 by
 //     rendering the clip's motion with a richer scene (scenes/vid2vid-target.json:
 //     another light, a backdrop, a tanned and glossier skin), so that a
 //     generator has something to learn;
