@@ -138,7 +138,7 @@ TEST(Vid2VidGenerator, BadFilesAndSizesAreClearErrors) {
   EXPECT_NE(message(dir / "junk.pt").find("neither a posetalk vid2vid model nor a TorchScript module"), std::string::npos);
   std::ofstream(dir / "pose.pose") << "POSETALK-POSE-MODEL\n{}\n";
   EXPECT_NE(message(dir / "pose.pose").find("a POSETALK-POSE-MODEL file, not a vid2vid model"), std::string::npos);
-  trainVid2Vid(toyOptions(dir / "m.v2v", 1), toyData(1, 2), {});
+  trainVid2Vid(toyOptions(dir / "m.v2v", 1), toyData(1, 3), {});
   const std::string bytes = test::readFile(dir / "m.v2v");
   std::ofstream(dir / "cut.v2v", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
   EXPECT_NE(message(dir / "cut.v2v").find("truncated or damaged vid2vid model weights"), std::string::npos);
@@ -310,7 +310,7 @@ TEST(Vid2VidCli, RenderVideoTrainEvaluateAndSynth) {
 
 TEST(Vid2VidCli, SameBytesForAnyThreadCount) {
   test::ScratchDir dir;
-  trainVid2Vid(toyOptions(dir / "m.v2v", 2), toyData(1, 2), {});
+  trainVid2Vid(toyOptions(dir / "m.v2v", 2), toyData(1, 3), {});
   const std::string synth = "synth --text 'Hello.' --width 32 --height 32 -D samples=1 -q --vid2vid " + quote(dir / "m.v2v");
   ASSERT_EQ(test::posetalk(synth + " --threads 1 -o " + quote(dir / "one.mp4")).exitCode, 0);
   ASSERT_EQ(test::posetalk(synth + " --threads 2 -o " + quote(dir / "two.mp4")).exitCode, 0);

@@ -164,14 +164,19 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
     fail("vid2vid: frames of {}x{} cannot go through {} downsamplings: the size must be a multiple of {}", w, h,
          o.config.downsampling, multiple);
   }
-  std::vector<std::pair<size_t, size_t>> samples;  // (run, frame t >= 1)
+  // A sample is `span` consecutive frames ending at t. The temporal generator
+  // rolls out three: the first as a sequence's first frame, the next two
+  // from the frames it made, as at inference (one step from a first frame
+  // only would never show it its own later outputs).
+  const bool temporal = o.config.temporal;
+  const size_t span = temporal ? 3 : 2;
+  std::vector<std::pair<size_t, size_t>> samples;  // (run, last frame t)
   for (size_t r = 0; r < data.runs.size(); ++r) {
-    for (size_t t = 1; t < data.runs[r].frames(); ++t) samples.push_back({r, t});
+    for (size_t t = span - 1; t < data.runs[r].frames(); ++t) samples.push_back({r, t});
   }
-  if (samples.empty()) fail("vid2vid: no training pairs (runs of at least 2 frames are needed)");
+  if (samples.empty()) fail("vid2vid: no training samples (runs of at least {} frames are needed)", span);
   torchutil::setThreads(o.threads);
   torch::manual_seed(o.seed);
-  const bool temporal = o.config.temporal;
   Generator g(o.config);
   MultiscaleDiscriminator dImage(6, 16, o.discriminatorScales), dTemporal(12, 16, 1);
   const auto adam = torch::optim::AdamOptions(o.learningRate).betas({0.5, 0.999});
@@ -189,36 +194,42 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
   for (int it = ckpt.epoch; it < o.iterations; ++it) {
     // The batch comes from (seed, iteration) only: a resumed run sees what an uninterrupted one would.
     Random random(o.seed, "vid2vid iteration " + std::to_string(it));
-    std::vector<torch::Tensor> rT, rP, yT, yP, wT, wP;
+    std::vector<std::vector<torch::Tensor>> rs(span), ys(span), ws(span);  // [frame][batch]
+    const size_t bytes = size_t(w) * size_t(h) * 3;
     for (int b = 0; b < o.batch; ++b) {
-      const auto [r, t] = samples[random.below(samples.size())];
-      const Vid2VidRun& run = data.runs[r];
-      const size_t bytes = size_t(w) * size_t(h) * 3;
-      rT.push_back(toTensor(&run.renders[t * bytes], w, h)), rP.push_back(toTensor(&run.renders[(t - 1) * bytes], w, h));
-      yT.push_back(toTensor(&run.targets[t * bytes], w, h)), yP.push_back(toTensor(&run.targets[(t - 1) * bytes], w, h));
-      for (size_t k : {t, t - 1}) {
+      const auto [run, t] = samples[random.below(samples.size())];
+      const Vid2VidRun& seq = data.runs[run];
+      for (size_t j = 0; j < span; ++j) {
+        const size_t k = t + 1 - span + j;
+        rs[j].push_back(toTensor(&seq.renders[k * bytes], w, h));
+        ys[j].push_back(toTensor(&seq.targets[k * bytes], w, h));
         torch::Tensor weight = torch::ones({1, h, w});
-        const auto& m = run.mouth[k];
+        const auto& m = seq.mouth[k];
         if (m[2] > m[0] && m[3] > m[1]) weight.slice(1, m[1], m[3]).slice(2, m[0], m[2]).fill_(1.0 + o.mouthWeight);
-        (k == t ? wT : wP).push_back(weight);
+        ws[j].push_back(weight);
       }
     }
-    const torch::Tensor renderT = torch::stack(rT), renderP = torch::stack(rP), realT = torch::stack(yT),
-                        realP = torch::stack(yP), weightT = torch::stack(wT), weightP = torch::stack(wP);
-    torch::Tensor fakeP, fakeT;
-    if (temporal) {
-      const torch::Tensor none = torch::zeros_like(renderP);
-      fakeP = g->forward(torch::cat({renderP, none, none}, 1));  // a sequence's first frame
-      fakeT = g->forward(torch::cat({renderT, renderP, fakeP}, 1));
-    } else {
-      fakeP = g->forward(renderP);
-      fakeT = g->forward(renderT);
+    std::vector<torch::Tensor> render(span), real(span), weight(span), fake(span);
+    for (size_t j = 0; j < span; ++j) render[j] = torch::stack(rs[j]), real[j] = torch::stack(ys[j]), weight[j] = torch::stack(ws[j]);
+    for (size_t j = 0; j < span; ++j) {
+      if (!temporal) {
+        fake[j] = g->forward(render[j]);
+      } else if (j == 0) {
+        const torch::Tensor none = torch::zeros_like(render[0]);
+        fake[0] = g->forward(torch::cat({render[0], none, none}, 1));  // a sequence's first frame
+      } else {
+        fake[j] = g->forward(torch::cat({render[j], render[j - 1], fake[j - 1]}, 1));
+      }
     }
-    // Both frames are pairs for the image discriminators.
-    const torch::Tensor renders = torch::cat({renderT, renderP}), reals = torch::cat({realT, realP}),
-                        fakes = torch::cat({fakeT, fakeP}), weights = torch::cat({weightT, weightP});
-    const torch::Tensor realSeq = torch::cat({renderP, renderT, realP, realT}, 1);
-    const torch::Tensor fakeSeq = torch::cat({renderP, renderT, fakeP, fakeT}, 1);
+    // Every frame is a pair for the image discriminators; consecutive frames for the temporal one.
+    const torch::Tensor renders = torch::cat(render), reals = torch::cat(real), fakes = torch::cat(fake),
+                        weights = torch::cat(weight);
+    std::vector<torch::Tensor> realSeqs, fakeSeqs;
+    for (size_t j = 1; j < span; ++j) {
+      realSeqs.push_back(torch::cat({render[j - 1], render[j], real[j - 1], real[j]}, 1));
+      fakeSeqs.push_back(torch::cat({render[j - 1], render[j], fake[j - 1], fake[j]}, 1));
+    }
+    const torch::Tensor realSeq = torch::cat(realSeqs), fakeSeq = torch::cat(fakeSeqs);
 
     // Discriminators.
     optDImage.zero_grad(), optDTemporal.zero_grad();
@@ -233,7 +244,9 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
     lossD.backward();
     optDImage.step(), optDTemporal.step();
 
-    // Generator: fool them, match their features, and stay close to the frame (more so at the mouth).
+    // Generator: fool them, match their features, stay close to the frame
+    // (more so at the mouth) and, with temporal smoothing, change from frame
+    // to frame as the video does.
     optG.zero_grad();
     torch::Tensor lossG = torch::zeros({});
     const auto realFeatures = [&] {
@@ -251,6 +264,11 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
       const auto fakeTemporal = dTemporal->forward(fakeSeq);
       lsgan(fakeTemporal, 1.0f, lossG);
       fm = fm + featureMatching(fakeTemporal, realTemporal);
+      torch::Tensor change = torch::zeros({});
+      for (size_t j = 1; j < span; ++j) {
+        change = change + ((fake[j] - fake[j - 1]) - (real[j] - real[j - 1])).abs().mean() / double(span - 1);
+      }
+      lossG = lossG + o.temporalL1 * change;
     }
     const torch::Tensor l1 = ((fakes - reals).abs() * weights).mean() / weights.mean();
     lossG = lossG + o.featureMatching * fm + o.l1 * l1;
@@ -261,7 +279,7 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
     p.generatorLoss = lossG.item<double>(), p.discriminatorLoss = lossD.item<double>(), p.l1 = l1.item<double>();
     if (sample && sampleEvery > 0 && p.iteration % sampleEvery == 0) {
       std::vector<uint8_t> a, b, c, strip(size_t(w) * 3 * size_t(h) * 3);
-      toRgb8(renderT[0], a), toRgb8(fakeT[0], b), toRgb8(realT[0], c);
+      toRgb8(render.back()[0], a), toRgb8(fake.back()[0], b), toRgb8(real.back()[0], c);
       for (int y = 0; y < h; ++y) {
         for (int k = 0; k < 3; ++k) {
           const std::vector<uint8_t>& src = k == 0 ? a : k == 1 ? b : c;

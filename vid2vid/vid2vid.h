@@ -8,7 +8,9 @@
 //     and tanh; instance normalization, reflection padding. With temporal
 //     smoothing (Chan et al.) frame t is made from the rendering at t, the
 //     rendering at t-1 and the generated frame t-1 (zeros before the first
-//     frame), so the video does not flicker.
+//     frame), so the video does not flicker. It trains on rollouts of three
+//     frames (the first from zeros, the next two from its own output) with
+//     an L1 term on the frame-to-frame change.
 //   Discriminators: multi-scale PatchGANs on (rendering, frame) pairs and
 //     a temporal PatchGAN on consecutive pairs; LSGAN losses, the
 //     discriminators' feature-matching loss, and an L1 term weighted up in
@@ -56,6 +58,7 @@ struct Vid2VidTrainOptions {
   int batch = 2;
   double learningRate = 2e-4;  // Adam, betas (0.5, 0.999) as pix2pixHD
   double featureMatching = 10, l1 = 10, mouthWeight = 4;
+  double temporalL1 = 10;  // temporal model: L1 between the generated and the real frame-to-frame change
   int discriminatorScales = 2;
   int checkpointEvery = 50;  // iterations
   int threads = 0;
