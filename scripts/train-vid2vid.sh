@@ -7,7 +7,7 @@
 # models/vid2vid-ada.v2v) and the per-frame baseline -- then `eval vid2vid`
 # scores both on her held-out clip. Output: $WORK/eval (vid2vid.md, vid2vid.csv).
 #
-#   scripts/train-vid2vid.sh        # after building; ~45 minutes on 2 cores
+#   scripts/train-vid2vid.sh        # after building; its parts took about 55 minutes on 2 cores
 set -eu
 POSETALK=${POSETALK:-build/posetalk}
 WORK=${WORK:-build/vid2vid}

@@ -43,10 +43,15 @@ std::vector<double> blur(const std::vector<double>& image, int w, int h) {
 }  // namespace
 
 double psnr(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
-  POSETALK_CHECK(a.size() == b.size() && !a.empty());
+  POSETALK_CHECK(a.size() == b.size());
+  return psnr(a.data(), b.data(), a.size());
+}
+
+double psnr(const uint8_t* a, const uint8_t* b, size_t n) {
+  POSETALK_CHECK(n > 0);
   double se = 0;
-  for (size_t i = 0; i < a.size(); ++i) se += double(int(a[i]) - int(b[i])) * double(int(a[i]) - int(b[i]));
-  const double mse = se / double(a.size());
+  for (size_t i = 0; i < n; ++i) se += double(int(a[i]) - int(b[i])) * double(int(a[i]) - int(b[i]));
+  const double mse = se / double(n);
   return mse <= 0 ? 100.0 : 10.0 * std::log10(255.0 * 255.0 / mse);  // identical images: capped at 100 dB
 }
 
@@ -79,15 +84,15 @@ Vid2VidScore scoreFrames(const std::string& method, const Vid2VidData& data,
   s.method = method;
   const size_t bytes = size_t(data.width) * size_t(data.height) * 3;
   size_t changes = 0;
-  std::vector<uint8_t> made, previous, target;
+  std::vector<uint8_t> made, previous;
   for (const Vid2VidRun& run : data.runs) {
     if (startRun) startRun();
     for (size_t t = 0; t < run.frames(); ++t) {
       frameAt(run, t, made);
       POSETALK_CHECK(made.size() == bytes);
-      target.assign(run.targets.begin() + long(t * bytes), run.targets.begin() + long((t + 1) * bytes));
-      s.psnr += psnr(made, target);
-      s.ssim += ssim(made.data(), target.data(), data.width, data.height);
+      const uint8_t* target = &run.targets[t * bytes];
+      s.psnr += psnr(made.data(), target, bytes);
+      s.ssim += ssim(made.data(), target, data.width, data.height);
       ++s.frames;
       if (t > 0) {
         const uint8_t* y0 = &run.targets[(t - 1) * bytes];

@@ -106,9 +106,9 @@ struct MultiscaleDiscriminatorImpl : nn::Module {
 };
 TORCH_MODULE(MultiscaleDiscriminator);
 
-double lsgan(const std::vector<std::vector<torch::Tensor>>& outputs, float target, torch::Tensor& loss) {
+// Adds the LSGAN loss of every scale's patch predictions against `target` to `loss`.
+void lsgan(const std::vector<std::vector<torch::Tensor>>& outputs, float target, torch::Tensor& loss) {
   for (const auto& scale : outputs) loss = loss + F::mse_loss(scale.back(), torch::full_like(scale.back(), target));
-  return loss.item<double>();
 }
 
 // pix2pixHD's feature matching: L1 between the discriminators' features of
@@ -336,6 +336,7 @@ struct Vid2VidGenerator::Impl {
 };
 
 Vid2VidGenerator::Vid2VidGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  at::set_num_threads(1);  // inference on one thread: the same bytes whatever --threads says
   Impl& d = *impl_;
   d.path = path;
   if (!std::filesystem::is_regular_file(path)) fail("{}: no such vid2vid model", path);
@@ -390,7 +391,6 @@ void Vid2VidGenerator::check(int width, int height) {
     fail("{}: makes frames whose size is a multiple of {}; {}x{} is not", impl_->path, multiple, width, height);
   }
   torch::NoGradGuard noGrad;
-  at::set_num_threads(1);
   try {
     impl_->run(torch::zeros({1, 3, height, width}));
   } catch (const c10::Error& e) {
@@ -401,7 +401,6 @@ void Vid2VidGenerator::check(int width, int height) {
 
 void Vid2VidGenerator::next(const uint8_t* render, int width, int height, std::vector<uint8_t>& out) {
   torch::NoGradGuard noGrad;
-  at::set_num_threads(1);  // the same bytes whatever --threads says
   try {
     toRgb8(impl_->run(toTensor(render, width, height).unsqueeze(0))[0], out);
   } catch (const c10::Error& e) {

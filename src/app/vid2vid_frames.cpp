@@ -97,12 +97,12 @@ int renderClipVideos(const std::string& dataset, const std::string& speaker, con
 Vid2VidData loadVid2VidFrames(const Vid2VidFrameOptions& o) {
   const DatasetInfo info = readDataset(o.dataset);
   const DatasetSpeaker& s = speakerOf(info, o.dataset, o.speaker);
-  std::vector<const DatasetClip*> clips;
+  std::vector<std::pair<const DatasetClip*, ClipVideo>> clips;  // every video found before any work
   size_t total = 0;
   for (const DatasetClip& c : s.clips) {
     if (std::find(o.splits.begin(), o.splits.end(), c.split) == o.splits.end()) continue;
-    clipVideo(o.dataset, s, c);  // every video is there before any work
-    if (c.frames >= o.runLength) clips.push_back(&c), total += c.frames;
+    const ClipVideo video = clipVideo(o.dataset, s, c);
+    if (c.frames >= o.runLength) clips.push_back({&c, video}), total += c.frames;
   }
   if (clips.empty()) fail("{}: speaker {} has no clips of at least {} frames in these splits", o.dataset, s.name, o.runLength);
   // Runs start every `step` frames of the clips laid end to end.
@@ -114,14 +114,13 @@ Vid2VidData loadVid2VidFrames(const Vid2VidFrameOptions& o) {
   ProgressBar bar("vid2vid frames", int64_t(std::min(total, runs * o.runLength)), "frames", true);
   size_t offset = 0, done = 0;  // of the clip's first frame in the laid-out timeline
   std::vector<uint8_t> frame;
-  for (const DatasetClip* c : clips) {
+  for (const auto& [c, source] : clips) {
     std::vector<size_t> starts;
     for (size_t p = (offset + step - 1) / step * step; p < offset + c->frames; p += step) {
       if (p - offset + o.runLength <= c->frames && data.runs.size() + starts.size() < runs) starts.push_back(p - offset);
     }
     offset += c->frames;
     if (starts.empty()) continue;
-    const ClipVideo source = clipVideo(o.dataset, s, *c);
     const std::string& video = source.path;
     VideoReader reader(video);
     for (size_t k = 0; k < source.skip; ++k) {
