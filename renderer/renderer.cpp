@@ -290,7 +290,7 @@ struct Renderer::Impl {
     for (uint32_t si = 0; si < spp; ++si) {
       for (int i = 0; i < n; ++i) {
         const int x = x0 + i % w, y = y0 + i / w;
-        keys[size_t(i)] = SampleKey{uint32_t(x), uint32_t(y), si, frame, s.seed};
+        keys[size_t(i)] = SampleKey{uint32_t(x), uint32_t(y), si, s.animatedSeed ? frame : 0u, s.seed};
         float dx, dy;
         pixelOffset(keys[size_t(i)], spp, dx, dy);
         dirs[size_t(i)] = cam.direction(float(x) + dx, float(y) + dy).normalized();

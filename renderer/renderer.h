@@ -52,6 +52,11 @@ struct RenderSettings {
   int aoSamples = 0;          // ambient-occlusion rays per sample; 0 = off
   float aoDistance = 60.0f;   // mm
   uint64_t seed = 0;
+  // The sample pattern changes with the frame (true: noise averages out over
+  // frames, like Cycles' "animated seed") or stays put in the image (false:
+  // a still background stays still, which a video generator learning from
+  // these frames needs -- it cannot predict independent noise, only copy it).
+  bool animatedSeed = true;
   int threads = 0;            // 0: all cores
 };
 

@@ -27,6 +27,7 @@ const char* kDefaultScene = R"json({
   },
   "samples": 4,                "//3": "samples per pixel (stratified)",
   "seed": 0,
+  "animated_seed": true,       "//3b": "false: the same sample pattern every frame (no noise that moves)",
   "background": [0.06, 0.07, 0.09],
   "head": { "distance_mm": 650, "model": "builtin" },
   "lights": {
@@ -178,6 +179,7 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
   }
   if (top.has("samples")) r.samplesPerPixel = top.integer("samples", 1, 4096);  // per pixel
   if (top.has("seed")) r.seed = uint64_t(top.integer("seed", 0, 2147483647));
+  if (top.has("animated_seed")) r.animatedSeed = top.boolean("animated_seed");
   // background: a linear RGB colour [r, g, b], or an image file (stretched to the frame).
   if (top.has("background")) {
     if (root["background"].is_string()) {

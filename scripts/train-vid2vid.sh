@@ -2,15 +2,16 @@
 # vid2vid's default recipe, from nothing but this machine (seed 0, 2 threads:
 # the same bytes on the same machine kind): ada speaks for 2 minutes, her
 # clips get a "real video" (scenes/vid2vid-target.json: another light, a
-# backdrop, soft occlusion, a dark jumper), and two generators learn to turn
+# backdrop, soft occlusion, a dark jumper, noise that stays put from frame
+# to frame), and two generators learn to turn
 # the default scene's renderings into it -- the temporal one (shipped as
 # models/vid2vid-ada.v2v) and the per-frame baseline -- then `eval vid2vid`
 # scores both on her held-out clip. Output: $WORK/eval (vid2vid.md, vid2vid.csv).
 #
-#   scripts/train-vid2vid.sh        # after building; its parts took about 55 minutes on 2 cores
+#   scripts/train-vid2vid.sh        # after building; 48 minutes on 2 cores
 set -eu
 POSETALK=${POSETALK:-build/posetalk}
-WORK=${WORK:-build/vid2vid}
+WORK=${WORK:-build/vid2vid-work}
 OUT=${OUT:-models}
 THREADS=${THREADS:-2}
 ITERATIONS=${ITERATIONS:-1200}

@@ -168,6 +168,17 @@ TEST(Renderer, SameBytesForAnyThreadCount) {
   Framebuffer other;
   r2.render(8, other);
   EXPECT_FALSE(other.rgb == two.rgb);
+  // Without an animated seed the noise stays put: a still head gives the same frame.
+  s.animatedSeed = false;
+  Renderer still(s, sphereMesh(24, 48, pos, 100), {});
+  still.setHead(pos.data(), poseToTransform(p));
+  Framebuffer first, later;
+  still.render(7, first);
+  still.render(8, later);
+  EXPECT_TRUE(first.rgb == later.rgb);
+  Framebuffer zero;
+  r2.render(0, zero);
+  EXPECT_TRUE(first.rgb == zero.rgb) << "every frame takes frame 0's sample pattern";
 }
 
 TEST(ImageOutput, WritesPngAndLayeredExr) {
@@ -236,7 +247,10 @@ TEST(Scene, DefaultsAndOverridesApply) {
   EXPECT_EQ(def.render.camera.width, 512);
   EXPECT_EQ(def.render.samplesPerPixel, 4);
   EXPECT_EQ(def.model, "builtin");
-  Scene s = loadScene("", {"camera.width=200", "samples=9", "lights.directional=[]", "backdrop.enabled=true"});
+  EXPECT_TRUE(def.render.animatedSeed);
+  Scene s = loadScene("", {"camera.width=200", "samples=9", "lights.directional=[]", "backdrop.enabled=true",
+                           "animated_seed=false"});
+  EXPECT_FALSE(s.render.animatedSeed);
   EXPECT_EQ(s.render.camera.width, 200);
   EXPECT_EQ(s.render.samplesPerPixel, 9);
   EXPECT_TRUE(s.render.lights.empty());

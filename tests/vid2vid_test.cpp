@@ -2,6 +2,8 @@
 // learning a mapping), model files and TorchScript modules, and the CLI:
 // dataset render-video -> train vid2vid -> eval vid2vid -> synth --vid2vid.
 #include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
 #include <torch/script.h>
 
 #include <cmath>
@@ -291,6 +293,12 @@ TEST(Vid2VidCli, RenderVideoTrainEvaluateAndSynth) {
   EXPECT_NE(eval.out.find("| Identity (the rendering) |"), std::string::npos) << eval.out;
   EXPECT_NE(eval.out.find("| Temporal generator |"), std::string::npos) << eval.out;
   EXPECT_NE(test::readFile(dir / "eval/vid2vid.csv").find("Temporal generator,"), std::string::npos);
+  {  // two runs of 24: two rows of (rendering, generated, real)
+    auto examples = OIIO::ImageInput::open(dir / "eval/examples.png");
+    ASSERT_TRUE(examples);
+    EXPECT_EQ(examples->spec().width, 3 * 32);
+    EXPECT_EQ(examples->spec().height, 2 * 32);
+  }
 
   // synth: the frames come from the generator, the sound stays.
   const std::string synth = "synth --text 'Hello.' --width 32 --height 32 -D samples=1 -q -o ";

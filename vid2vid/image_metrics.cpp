@@ -3,6 +3,7 @@
 // through vid2vid.h).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -39,6 +40,8 @@ std::vector<double> blur(const std::vector<double>& image, int w, int h) {
   }
   return out;
 }
+
+constexpr size_t kExamples = 3;
 
 }  // namespace
 
@@ -90,6 +93,7 @@ Vid2VidScore scoreFrames(const std::string& method, const Vid2VidData& data,
     for (size_t t = 0; t < run.frames(); ++t) {
       frameAt(run, t, made);
       POSETALK_CHECK(made.size() == bytes);
+      if (t == run.frames() / 2 && s.examples.size() < kExamples) s.examples.push_back(made);
       const uint8_t* target = &run.targets[t * bytes];
       s.psnr += psnr(made.data(), target, bytes);
       s.ssim += ssim(made.data(), target, data.width, data.height);
@@ -110,6 +114,24 @@ Vid2VidScore scoreFrames(const std::string& method, const Vid2VidData& data,
   s.psnr /= double(s.frames), s.ssim /= double(s.frames);
   s.flicker = changes ? s.flicker / double(changes) : 0;
   return s;
+}
+
+std::vector<uint8_t> vid2vidExamples(const Vid2VidData& data, const std::vector<Vid2VidScore>& scores, int& width,
+                                     int& height) {
+  const size_t w = size_t(data.width), h = size_t(data.height), rows = std::min(kExamples, data.runs.size());
+  const size_t columns = scores.size() + 1;
+  width = int(w * columns), height = int(h * rows);
+  std::vector<uint8_t> grid(w * columns * h * rows * 3);
+  for (size_t r = 0; r < rows; ++r) {
+    const Vid2VidRun& run = data.runs[r];
+    for (size_t c = 0; c < columns; ++c) {
+      const uint8_t* src = c < scores.size() ? scores[c].examples.at(r).data() : &run.targets[run.frames() / 2 * w * h * 3];
+      for (size_t y = 0; y < h; ++y) {
+        std::copy_n(src + y * w * 3, w * 3, &grid[((r * h + y) * w * columns + c * w) * 3]);
+      }
+    }
+  }
+  return grid;
 }
 
 std::vector<Vid2VidScore> evaluateVid2Vid(const Vid2VidData& data, const std::string& temporalModel,

@@ -314,6 +314,11 @@ struct Vid2VidGenerator::Impl {
   torch::Tensor previousRender, previousOutput;  // [1, 3, H, W]
 
   torch::Tensor run(const torch::Tensor& render) {
+    // Inference on one thread: the same bytes whatever --threads says. Set
+    // here, not once at load: OpenMP's thread count belongs to the calling
+    // thread, and synth's frames may come through another thread than the
+    // one that loaded the model (set once, --threads 1 and 2 differed).
+    at::set_num_threads(1);
     if (!previousRender.defined() || previousRender.sizes() != render.sizes()) {
       previousRender = torch::zeros_like(render), previousOutput = torch::zeros_like(render);
     }
@@ -336,7 +341,6 @@ struct Vid2VidGenerator::Impl {
 };
 
 Vid2VidGenerator::Vid2VidGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
-  at::set_num_threads(1);  // inference on one thread: the same bytes whatever --threads says
   Impl& d = *impl_;
   d.path = path;
   if (!std::filesystem::is_regular_file(path)) fail("{}: no such vid2vid model", path);

@@ -122,6 +122,7 @@ struct Vid2VidScore {
   std::string method;
   double psnr = 0, ssim = 0, flicker = 0;
   size_t frames = 0;
+  std::vector<std::vector<uint8_t>> examples;  // the middle frame of the first runs (RGB8), to look at
 };
 Vid2VidScore scoreFrames(const std::string& method, const Vid2VidData& data,
                          const std::function<void(const Vid2VidRun&, size_t, std::vector<uint8_t>&)>& frameAt,
@@ -131,6 +132,10 @@ Vid2VidScore scoreFrames(const std::string& method, const Vid2VidData& data,
 std::vector<Vid2VidScore> evaluateVid2Vid(const Vid2VidData& data, const std::string& temporalModel,
                                           const std::string& perFrameModel);
 std::string vid2vidMarkdown(const std::vector<Vid2VidScore>& scores);
+// The examples side by side, one row per example, one column per method and
+// the real frame last (RGB8, rows top first): eval vid2vid's examples.png.
+std::vector<uint8_t> vid2vidExamples(const Vid2VidData& data, const std::vector<Vid2VidScore>& scores, int& width,
+                                     int& height);
 std::string vid2vidCsv(const std::vector<Vid2VidScore>& scores);
 
 // Image quality on RGB8 images of the same size.

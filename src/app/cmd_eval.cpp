@@ -11,6 +11,7 @@
 #include "src/core/error.h"
 #include "src/data/dataset.h"
 #include "src/eval/model_eval.h"
+#include "renderer/image_output.h"
 
 namespace posetalk {
 
@@ -29,7 +30,8 @@ void addVid2VidEval(CLI::App& eval) {
       "vid2vid on a speaker's held-out (test) clips: PSNR and SSIM of the generated frames against\n"
       "the video's, beside the identity mapping (the rendering itself) and the per-frame generator,\n"
       "and a temporal stability figure (flicker: the mean difference between the generated and\n"
-      "the real frame-to-frame change). Prints Markdown; --out also writes vid2vid.md and vid2vid.csv.");
+      "the real frame-to-frame change). Prints Markdown; --out also writes vid2vid.md, vid2vid.csv and\n"
+      "examples.png (the middle frame of three held-out runs: rendering, generators, real frame).");
   cmd->add_option("--data", o->frames.dataset, "The dataset folder")->required();
   cmd->add_option("--speaker", o->frames.speaker, "Whose clips")->required();
   cmd->add_option("--generator", o->model, "The generator (a posetalk vid2vid model or TorchScript)")->required();
@@ -38,7 +40,7 @@ void addVid2VidEval(CLI::App& eval) {
   cmd->add_option("--frames", o->frames.maxFrames, "Held-out frames to score (in runs of 24)")
       ->check(CLI::Range(2, 1000000))
       ->capture_default_str();
-  cmd->add_option("--out", o->out, "A folder for vid2vid.md and vid2vid.csv");
+  cmd->add_option("--out", o->out, "A folder for vid2vid.md, vid2vid.csv and examples.png");
   cmd->callback([o] {
     applyGlobalOptions();
     Vid2VidFrameOptions f = o->frames;
@@ -52,6 +54,9 @@ void addVid2VidEval(CLI::App& eval) {
       std::filesystem::create_directories(o->out);
       writeFileAtomically((std::filesystem::path(o->out) / "vid2vid.md").string(), md);
       writeFileAtomically((std::filesystem::path(o->out) / "vid2vid.csv").string(), vid2vidCsv(scores));
+      int w = 0, h = 0;
+      const std::vector<uint8_t> examples = vid2vidExamples(data, scores, w, h);
+      writeRgb8((std::filesystem::path(o->out) / "examples.png").string(), examples.data(), w, h);
     }
   });
 }
@@ -70,7 +75,7 @@ void addEvalCommand(CLI::App& app) {
       "initial pose), Table 3 (L_shape, L_s-motion for the fixed-identity baseline and PGFace,\n"
       "from the true poses), Table 4 (a CNN speaker classifier's confidence in the true speaker\n"
       "for every method's poses) and the audio-visual offset of PGFace's mouth. Model paths may\n"
-      "contain {speaker}. Prints Markdown; --out also writes eval.md and table1-4.csv.");
+      "contain {speaker}. Prints Markdown; --out also writes eval.md, table1-4.csv and poses.csv (for `posetalk figures`).");
   cmd->add_option("--data", o->dataset, "The dataset folder (required)");
   cmd->add_option("--posegan", o->posegan, "PoseGAN model(s), e.g. 'models/posegan-{speaker}.pose'");
   cmd->add_option("--cnn", o->cnn, "CNN baseline model(s) (train posegan --no-gan)");
