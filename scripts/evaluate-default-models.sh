@@ -2,7 +2,8 @@
 # The paper's tables for the shipped models on their synthetic test split:
 # trains the fixed-identity face baseline with the shipped models' recipe
 # (the CNN baseline is shipped: models/cnn.pose), then runs `posetalk eval`
-# into $WORK/eval (eval.md, table1.csv ... table4.csv).
+# into $WORK/eval (eval.md, table1.csv ... table4.csv, poses.csv) and draws
+# them (`posetalk figures`: table1.png ... table4.png, poses-<speaker>.png).
 # Run after scripts/train-default-models.sh (it reuses its dataset).
 set -eu
 POSETALK=${POSETALK:-build/posetalk}
@@ -14,3 +15,4 @@ THREADS=${THREADS:-2}
   --epochs 20 --stride 3 --seed 0 --threads "$THREADS"
 "$POSETALK" eval --data "$WORK/speakers" --posegan "$MODELS/posegan-{speaker}.pose" --cnn "$MODELS/cnn.pose" \
   --pgface "$MODELS/pgface.face" --fixed-identity "$WORK/fixed.face" --out "$WORK/eval"
+"$POSETALK" figures --eval "$WORK/eval"

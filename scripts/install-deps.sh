@@ -14,6 +14,7 @@ PACKAGES="
   libeigen3-dev
   libespeak-ng-dev espeak-ng-data
   libmatio-dev libsvm-dev libfftw3-dev
+  libcairo2-dev fonts-dejavu-core
   nlohmann-json3-dev libcli11-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
 "

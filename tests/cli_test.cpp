@@ -160,15 +160,6 @@ TEST(Cli, EverySubcommandHasHelp) {
   }
 }
 
-TEST(Cli, UnbuiltCommandsSaySoAndFail) {
-  for (std::string cmd : {"figures"}) {
-    test::CommandResult r = test::posetalk(cmd + " --anything");
-    EXPECT_NE(r.exitCode, 0) << cmd;
-    ASSERT_EQ(r.errLines().size(), 1u) << r.err;
-    EXPECT_NE(r.err.find("not built yet"), std::string::npos) << r.err;
-  }
-}
-
 // --- Bad input: one line naming the culprit, nonzero exit, nothing written. ---
 
 struct BadRun {

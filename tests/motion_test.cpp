@@ -249,6 +249,7 @@ TEST(PgFace, TheGramMatrixGivesTheWeightedVertexError) {
 }  // namespace
 }  // namespace posetalk
 
+#include "src/eval/figures.h"
 #include "src/eval/model_eval.h"
 
 namespace posetalk {
@@ -324,6 +325,17 @@ TEST(ModelEval, TablesTwoAndThreeOnTheTestSplit) {
   EXPECT_NE(test::readFile(dir / "eval.md").find("| Fixed identity |"), std::string::npos);
   EXPECT_NE(test::readFile(dir / "table4.csv").find("Real,"), std::string::npos);
   EXPECT_NE(test::readFile(dir / "table1.csv").find("PoseGAN,"), std::string::npos);
+  // Every method's poses over each speaker's first test window, for the figures.
+  const std::string poses = test::readFile(dir / "poses.csv");
+  EXPECT_EQ(poses.rfind("speaker,method,frame,pose_Rx,pose_Ry,pose_Rz,pose_Tx,pose_Ty,pose_Tz\n", 0), 0u);
+  EXPECT_NE(poses.find("\nada,Real,0,"), std::string::npos);
+  EXPECT_NE(poses.find("\nboris,PoseGAN,31,"), std::string::npos);  // one window of 32
+  EXPECT_EQ(poses.find("\nboris,PoseGAN,32,"), std::string::npos);
+  FigureOptions figures;
+  figures.input = figures.output = dir.path();
+  const std::vector<std::string> written = makeFigures(figures);
+  EXPECT_EQ(written.size(), 6u);  // table1-4, poses-ada, poses-boris
+  EXPECT_EQ(written.back(), dir / "poses-boris.png");
 }
 
 TEST(SynthCli, PoseBaselinesDrawOnTheDataset) {

@@ -24,9 +24,8 @@ void addMuxCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);
 void addRenderCommand(CLI::App& app);
 void addFeaturesCommand(CLI::App& app);
-// Subcommands of DESIGN.md whose modules are not built yet: they explain what
-// they will do in --help and refuse to run.
-void addPlannedCommands(CLI::App& app);
+// The dataset, model and train groups and the commands after them.
+void addCommandGroups(CLI::App& app);
 // dataset synth, import, check, info (under the "dataset" command).
 void addDatasetCommands(CLI::App& dataset);
 // train posegan (under "train"); predict.
@@ -34,10 +33,8 @@ void addTrainCommands(CLI::App& train);
 void addPredictCommand(CLI::App& app);
 void addEvalCommand(CLI::App& app);
 void addFinetuneCommand(CLI::App& app);
-// model info, model import (under the "model" command made by addPlannedCommands).
+void addFiguresCommand(CLI::App& app);
+// model info, model import (under the "model" command).
 void addModelCommands(CLI::App& model);
-// If argv runs a planned command (not --help), the one-line error to print;
-// checked before parsing so its arguments, whatever they are, get that answer.
-std::string plannedCommandIn(int argc, char** argv);
 
 }  // namespace posetalk

@@ -68,12 +68,7 @@ int main(int argc, char** argv) {
   addRenderCommand(app);
   addFeaturesCommand(app);
   addMuxCommand(app);
-  addPlannedCommands(app);
-
-  if (std::string planned = plannedCommandIn(argc, argv); !planned.empty()) {
-    std::fprintf(stderr, "%s\n", planned.c_str());
-    return 2;
-  }
+  addCommandGroups(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -122,13 +122,15 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
             Tally& t = coupling[method];
             t.sum += d, t.named += d >= 0, ++t.n;
           }
-          if (!judge) return;
+          if (!judge && windowIndex > 0) return;
           std::vector<HeadPose> poses;
           for (size_t t = 0; t < o.window; ++t) {
             std::array<float, 6> v;
             std::copy_n(&fake[t * 6], 6, v.begin());
             poses.push_back(s.poses.denormalize(v));
           }
+          if (windowIndex == 0) report.tracks.push_back({s.name, method, poses});
+          if (!judge) return;
           const std::vector<float> p = judge->probabilities(poses);
           Tally& t = confidence[method];
           t.sum += p[speakerIndex];
@@ -275,6 +277,17 @@ void writeEvalCsv(const ModelEvalReport& r, const std::string& dir) {
   for (const FaceScore& f : r.table3) t3 += fmt::format("{},{:.6f},{:.6f},{}\n", f.method, f.shape, f.motion, f.frames);
   writeFileAtomically((std::filesystem::path(dir) / "table2.csv").string(), t2);
   writeFileAtomically((std::filesystem::path(dir) / "table3.csv").string(), t3);
+  if (!r.tracks.empty()) {
+    std::string poses = "speaker,method,frame,pose_Rx,pose_Ry,pose_Rz,pose_Tx,pose_Ty,pose_Tz\n";
+    for (const PoseTrack& t : r.tracks) {
+      for (size_t f = 0; f < t.poses.size(); ++f) {
+        const HeadPose& p = t.poses[f];
+        poses += fmt::format("{},{},{},{:.6f},{:.6f},{:.6f},{:.4f},{:.4f},{:.4f}\n", t.speaker, t.method, f, p.pitch,
+                             p.yaw, p.roll, p.tx, p.ty, p.tz);
+      }
+    }
+    writeFileAtomically((std::filesystem::path(dir) / "poses.csv").string(), poses);
+  }
   writeFileAtomically((std::filesystem::path(dir) / "eval.md").string(), evalMarkdown(r));
 }
 

@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include "src/face/head_pose.h"
+
 namespace posetalk {
 
 struct ModelEvalOptions {
@@ -63,6 +65,11 @@ struct CouplingRow {
   double score = 0;     // mean decision value
   size_t windows = 0;
 };
+// One method's poses over a speaker's first test window (for figures).
+struct PoseTrack {
+  std::string speaker, method;
+  std::vector<HeadPose> poses;
+};
 struct ModelEvalReport {
   std::vector<CouplingRow> table1;
   std::vector<PoseScore> table2;
@@ -72,11 +79,13 @@ struct ModelEvalReport {
   bool hasOffset = false;
   int avOffset = 0;
   double avCorrelation = 0;
+  std::vector<PoseTrack> tracks;
 };
 
 ModelEvalReport evaluateModels(const ModelEvalOptions& options);
 std::string evalMarkdown(const ModelEvalReport& report);
-// eval.md, table1.csv, table2.csv, table3.csv, table4.csv
+// eval.md, table1.csv, table2.csv, table3.csv, table4.csv, poses.csv (the
+// tracks, with OpenFace's pose column names)
 void writeEvalCsv(const ModelEvalReport& report, const std::string& dir);
 
 }  // namespace posetalk

@@ -1,0 +1,411 @@
+#include "src/eval/figures.h"
+
+#include <cairo-svg.h>
+#include <cairo.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+
+#include "src/core/atomic_output.h"
+#include "src/core/error.h"
+
+namespace posetalk {
+namespace {
+
+namespace fs = std::filesystem;
+
+// --- the CSVs ----------------------------------------------------------------
+
+std::string trim(const std::string& s) {
+  const size_t a = s.find_first_not_of(" \t\r"), b = s.find_last_not_of(" \t\r");
+  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+
+// A CSV with a header row; cells looked up by column name, errors naming
+// the file, the line and the column.
+class Table {
+ public:
+  explicit Table(const std::string& path) : path_(path) {
+    std::ifstream f(path);
+    if (!f) fail("{}: cannot be read", path);
+    std::string line;
+    if (!std::getline(f, line)) fail("{}: is empty, expected a CSV with a header row", path);
+    header_ = split(line);
+    for (size_t n = 2; std::getline(f, line); ++n) {
+      if (trim(line).empty()) continue;
+      rows_.push_back(split(line));
+      lines_.push_back(n);
+    }
+    if (rows_.empty()) fail("{}: has a header but no rows", path);
+  }
+  size_t size() const { return rows_.size(); }
+  const std::string& text(size_t row, const std::string& name) const {
+    const size_t c = column(name);
+    if (c >= rows_[row].size()) fail("{}:{}: missing the {} value", path_, lines_[row], name);
+    return rows_[row][c];
+  }
+  double number(size_t row, const std::string& name) const {
+    const std::string& cell = text(row, name);
+    char* end = nullptr;
+    const double v = std::strtod(cell.c_str(), &end);
+    if (cell.empty() || *end != '\0' || !std::isfinite(v)) {
+      fail("{}:{}: {} is \"{}\", expected a number", path_, lines_[row], name, cell);
+    }
+    return v;
+  }
+
+ private:
+  static std::vector<std::string> split(const std::string& line) {
+    std::vector<std::string> out;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) out.push_back(trim(cell));
+    return out;
+  }
+  size_t column(const std::string& name) const {
+    const auto it = std::find(header_.begin(), header_.end(), name);
+    if (it == header_.end()) fail("{}: no {} column", path_, name);
+    return size_t(it - header_.begin());
+  }
+  std::string path_;
+  std::vector<std::string> header_;
+  std::vector<std::vector<std::string>> rows_;
+  std::vector<size_t> lines_;
+};
+
+// --- drawing ---------------------------------------------------------------------
+
+using Colour = std::array<double, 3>;
+
+// A cairo surface that becomes `path` (through a temporary file) when done.
+class Canvas {
+ public:
+  Canvas(const std::string& path, const std::string& format, double width, double height, double scale)
+      : out_(path, "--out"), png_(format == "png") {
+    surface_ = png_ ? cairo_image_surface_create(CAIRO_FORMAT_RGB24, int(std::lround(width * scale)),
+                                                 int(std::lround(height * scale)))
+                    : cairo_svg_surface_create(out_.temp().c_str(), width, height);
+    cr_ = cairo_create(surface_);
+    if (png_) cairo_scale(cr_, scale, scale);
+    cairo_set_source_rgb(cr_, 1, 1, 1);
+    cairo_paint(cr_);
+    cairo_select_font_face(cr_, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  }
+  ~Canvas() {
+    cairo_destroy(cr_);
+    cairo_surface_destroy(surface_);
+  }
+  Canvas(const Canvas&) = delete;
+  Canvas& operator=(const Canvas&) = delete;
+  cairo_t* cr() { return cr_; }
+
+  void commit() {
+    cairo_status_t status = cairo_status(cr_);
+    if (png_ && status == CAIRO_STATUS_SUCCESS) status = cairo_surface_write_to_png(surface_, out_.temp().c_str());
+    cairo_surface_finish(surface_);
+    if (status == CAIRO_STATUS_SUCCESS) status = cairo_surface_status(surface_);
+    if (status != CAIRO_STATUS_SUCCESS) fail("{}: cannot write the figure: {}", out_.target(), cairo_status_to_string(status));
+    out_.commit();
+  }
+
+ private:
+  AtomicOutput out_;
+  bool png_;
+  cairo_surface_t* surface_ = nullptr;
+  cairo_t* cr_ = nullptr;
+};
+
+enum class Align { Left, Centre, Right };
+
+void text(cairo_t* cr, const std::string& s, double x, double y, Align align, double size, bool bold = false) {
+  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL,
+                         bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, size);
+  cairo_text_extents_t e;
+  cairo_text_extents(cr, s.c_str(), &e);
+  const double dx = align == Align::Left ? 0 : align == Align::Centre ? e.x_advance / 2 : e.x_advance;
+  cairo_move_to(cr, x - dx, y);
+  cairo_show_text(cr, s.c_str());
+}
+
+double textWidth(cairo_t* cr, const std::string& s, double size) {
+  cairo_set_font_size(cr, size);
+  cairo_text_extents_t e;
+  cairo_text_extents(cr, s.c_str(), &e);
+  return e.x_advance;
+}
+
+// Words packed into lines no wider than `width`.
+std::vector<std::string> wrap(cairo_t* cr, const std::string& s, double width, double size) {
+  std::vector<std::string> lines;
+  std::stringstream ss(s);
+  for (std::string word; ss >> word;) {
+    if (!lines.empty() && textWidth(cr, lines.back() + " " + word, size) <= width) {
+      lines.back() += " " + word;
+    } else {
+      lines.push_back(word);
+    }
+  }
+  return lines;
+}
+
+void setColour(cairo_t* cr, const Colour& c) { cairo_set_source_rgb(cr, c[0], c[1], c[2]); }
+
+// An axis from lo to hi with ticks at round numbers (1, 2 or 5 times a power of ten).
+struct Axis {
+  double lo = 0, hi = 1, step = 0.2;
+  int decimals = 1;
+  Axis(double a, double b, bool fromZero) {
+    if (fromZero) a = std::min(a, 0.0), b = std::max(b, 0.0);
+    if (!(b > a)) a -= 0.5, b += 0.5;
+    const double raw = (b - a) / 5, mag = std::pow(10.0, std::floor(std::log10(raw))), f = raw / mag;
+    step = (f < 1.5 ? 1 : f < 3 ? 2 : f < 7 ? 5 : 10) * mag;
+    lo = std::floor(a / step) * step, hi = std::ceil(b / step) * step;
+    decimals = std::max(0, int(-std::floor(std::log10(step) + 1e-9)));
+  }
+  double map(double v, double top, double bottom) const { return bottom - (v - lo) / (hi - lo) * (bottom - top); }
+  std::vector<double> ticks() const {
+    std::vector<double> t;
+    for (long k = std::lround(lo / step); double(k) * step <= hi + step * 1e-6; ++k) t.push_back(double(k) * step);
+    return t;
+  }
+  std::string label(double v) const { return fmt::format("{:.{}f}", std::abs(v) < step * 1e-6 ? 0.0 : v, decimals); }
+};
+
+// Horizontal grid lines and their labels at the left of the plot area.
+void drawYAxis(cairo_t* cr, const Axis& axis, double left, double right, double top, double bottom) {
+  cairo_set_line_width(cr, 0.5);
+  for (double v : axis.ticks()) {
+    const double y = axis.map(v, top, bottom);
+    cairo_set_source_rgb(cr, 0.85, 0.85, 0.85);
+    cairo_move_to(cr, left, y);
+    cairo_line_to(cr, right, y);
+    cairo_stroke(cr);
+    cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
+    text(cr, axis.label(v), left - 4, y + 3, Align::Right, 8);
+  }
+  cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
+  cairo_set_line_width(cr, 0.8);
+  cairo_move_to(cr, left, top);
+  cairo_line_to(cr, left, bottom);
+  cairo_line_to(cr, right, bottom);
+  cairo_stroke(cr);
+}
+
+struct BarPanel {
+  std::string title;
+  std::vector<std::string> methods;
+  std::vector<double> values;
+  int decimals = 3;
+};
+
+constexpr double kBarPanelWidth = 300, kBarPanelHeight = 280;
+
+void drawBars(cairo_t* cr, const BarPanel& p, double x0, double y0) {
+  const double left = x0 + 48, right = x0 + kBarPanelWidth - 12, top = y0 + 36, bottom = y0 + kBarPanelHeight - 44;
+  setColour(cr, {0, 0, 0});
+  text(cr, p.title, x0 + kBarPanelWidth / 2, y0 + 18, Align::Centre, 11, true);
+  const auto [lo, hi] = std::minmax_element(p.values.begin(), p.values.end());
+  const Axis axis(*lo, *hi, true);
+  drawYAxis(cr, axis, left, right, top, bottom);
+  const double slot = (right - left) / double(p.values.size()), zero = axis.map(0, top, bottom);
+  for (size_t i = 0; i < p.values.size(); ++i) {
+    const double cx = left + slot * (double(i) + 0.5), y = axis.map(p.values[i], top, bottom);
+    setColour(cr, methodColour(p.methods[i]));
+    cairo_rectangle(cr, cx - slot * 0.32, std::min(y, zero), slot * 0.64, std::abs(zero - y));
+    cairo_fill(cr);
+    cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
+    text(cr, fmt::format("{:.{}f}", p.values[i], p.decimals), cx, p.values[i] >= 0 ? y - 3 : y + 10, Align::Centre, 8);
+    double ly = bottom + 12;
+    for (const std::string& line : wrap(cr, p.methods[i], slot - 2, 8)) {
+      text(cr, line, cx, ly, Align::Centre, 8);
+      ly += 10;
+    }
+  }
+}
+
+// One figure of bar panels side by side, one bar per table row.
+void barFigure(const std::string& path, const FigureOptions& o, const std::vector<BarPanel>& panels) {
+  Canvas canvas(path, o.format, kBarPanelWidth * double(panels.size()), kBarPanelHeight, o.scale);
+  for (size_t i = 0; i < panels.size(); ++i) drawBars(canvas.cr(), panels[i], kBarPanelWidth * double(i), 0);
+  canvas.commit();
+}
+
+std::vector<BarPanel> barPanels(const Table& t, const std::vector<std::pair<std::string, std::string>>& columns,
+                                const std::vector<int>& decimals) {
+  std::vector<BarPanel> panels;
+  for (size_t c = 0; c < columns.size(); ++c) {
+    BarPanel p;
+    p.title = columns[c].second;
+    p.decimals = decimals[c];
+    for (size_t r = 0; r < t.size(); ++r) {
+      p.methods.push_back(t.text(r, "method"));
+      p.values.push_back(t.number(r, columns[c].first));
+    }
+    panels.push_back(p);
+  }
+  return panels;
+}
+
+struct Series {
+  std::string method;
+  std::vector<double> pitch, yaw, roll;  // degrees
+};
+
+// Pitch, yaw and roll over one window, stacked, every method's line in each.
+void poseFigure(const std::string& path, const FigureOptions& o, const std::string& speaker,
+                const std::vector<Series>& series) {
+  constexpr double width = 720, legend = 46, panel = 170;
+  Canvas canvas(path, o.format, width, legend + 3 * panel + 24, o.scale);
+  cairo_t* cr = canvas.cr();
+  setColour(cr, {0, 0, 0});
+  text(cr, speaker + ": head pose over the first test window, the real motion and every method's", 12, 18,
+       Align::Left, 11, true);
+  double lx = 56;
+  for (const Series& s : series) {
+    setColour(cr, methodColour(s.method));
+    cairo_set_line_width(cr, s.method == "Real" ? 2.0 : 1.4);
+    cairo_move_to(cr, lx, 34);
+    cairo_line_to(cr, lx + 18, 34);
+    cairo_stroke(cr);
+    cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
+    text(cr, s.method, lx + 22, 37, Align::Left, 9);
+    lx += 34 + textWidth(cr, s.method, 9);
+  }
+  size_t frames = 0;
+  for (const Series& s : series) frames = std::max(frames, s.pitch.size());
+  const char* names[3] = {"pitch (degrees)", "yaw (degrees)", "roll (degrees)"};
+  for (int k = 0; k < 3; ++k) {
+    auto values = [k](const Series& s) -> const std::vector<double>& { return k == 0 ? s.pitch : k == 1 ? s.yaw : s.roll; };
+    double lo = 1e300, hi = -1e300;
+    for (const Series& s : series) {
+      for (double v : values(s)) lo = std::min(lo, v), hi = std::max(hi, v);
+    }
+    const double top = legend + panel * k + 8, bottom = legend + panel * (k + 1) - 14, left = 56, right = width - 16;
+    const Axis axis(lo, hi, false), time(0, double(std::max<size_t>(frames, 2) - 1), true);
+    drawYAxis(cr, axis, left, right, top, bottom);
+    cairo_save(cr);
+    cairo_translate(cr, 14, (top + bottom) / 2);
+    cairo_rotate(cr, -M_PI / 2);
+    text(cr, names[k], 0, 0, Align::Centre, 9);
+    cairo_restore(cr);
+    const double last = double(std::max<size_t>(frames, 2) - 1);  // the axis ends at the last frame
+    for (double f : time.ticks()) {
+      if (f > last + 1e-9) break;
+      const double x = left + f / last * (right - left);
+      text(cr, time.label(f), x, bottom + 10, Align::Centre, 8);
+    }
+    // The real motion last, on top.
+    for (int pass = 0; pass < 2; ++pass) {
+      for (const Series& s : series) {
+        if ((s.method == "Real") != (pass == 1)) continue;
+        const std::vector<double>& v = values(s);
+        setColour(cr, methodColour(s.method));
+        cairo_set_line_width(cr, s.method == "Real" ? 2.0 : 1.4);
+        for (size_t i = 0; i < v.size(); ++i) {
+          const double x = left + double(i) / last * (right - left), y = axis.map(v[i], top, bottom);
+          i == 0 ? cairo_move_to(cr, x, y) : cairo_line_to(cr, x, y);
+        }
+        cairo_stroke(cr);
+      }
+    }
+  }
+  cairo_set_source_rgb(cr, 0.3, 0.3, 0.3);
+  text(cr, "frame", width / 2, legend + 3 * panel + 14, Align::Centre, 9);
+  canvas.commit();
+}
+
+// File names from speaker names: letters, digits, '-' and '_' kept.
+std::string fileStem(const std::string& s) {
+  std::string out = s;
+  for (char& c : out) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '_';
+  }
+  return out;
+}
+
+}  // namespace
+
+std::array<double, 3> methodColour(const std::string& method) {
+  static const std::map<std::string, Colour> known = {
+      {"Real", {0.1, 0.1, 0.1}},          {"Mean", {0.6, 0.6, 0.6}},
+      {"Random", {0.9, 0.6, 0.0}},        {"NN", {0.55, 0.35, 0.75}},
+      {"CNN", {0.2, 0.6, 0.3}},           {"PoseGAN", {0.8, 0.1, 0.1}},
+      {"Fixed identity", {0.6, 0.6, 0.6}}, {"PGFace", {0.8, 0.1, 0.1}},
+      {"Identity (the rendering)", {0.6, 0.6, 0.6}}, {"Per-frame generator", {0.2, 0.4, 0.8}},
+      {"Temporal generator", {0.8, 0.1, 0.1}},
+  };
+  if (const auto it = known.find(method); it != known.end()) return it->second;
+  // Another method (a model of the user's): a colour from its name, the same every run.
+  uint32_t h = 2166136261u;
+  for (unsigned char c : method) h = (h ^ c) * 16777619u;
+  return {0.2 + 0.6 * double(h & 255) / 255, 0.2 + 0.6 * double((h >> 8) & 255) / 255,
+          0.2 + 0.6 * double((h >> 16) & 255) / 255};
+}
+
+std::vector<std::string> makeFigures(const FigureOptions& o) {
+  if (o.format != "png" && o.format != "svg") fail("--format {}: expected png or svg", o.format);
+  if (!(o.scale > 0 && o.scale <= 8)) fail("--scale {}: expected a number above 0, at most 8", o.scale);
+  if (!fs::is_directory(o.input)) fail("{}: no such folder (expected the folder eval --out wrote)", o.input);
+  const auto in = [&](const char* name) { return (fs::path(o.input) / name).string(); };
+  const auto out = [&](const std::string& stem) { return (fs::path(o.output) / (stem + "." + o.format)).string(); };
+  const char* inputs[] = {"table1.csv", "table2.csv", "table3.csv", "table4.csv", "poses.csv", "vid2vid.csv"};
+  if (std::none_of(std::begin(inputs), std::end(inputs), [&](const char* n) { return fs::exists(in(n)); })) {
+    fail("{}: has none of table1-4.csv, poses.csv, vid2vid.csv (made by posetalk eval --out, eval vid2vid --out)",
+         o.input);
+  }
+  // Every CSV is read (and checked) before the first figure is written.
+  std::vector<std::pair<std::string, std::function<void()>>> jobs;
+  auto bars = [&](const char* csv, const std::string& stem, std::vector<std::pair<std::string, std::string>> columns,
+                  std::vector<int> decimals) {
+    if (!fs::exists(in(csv))) return;
+    const std::vector<BarPanel> panels = barPanels(Table(in(csv)), columns, decimals);
+    jobs.push_back({out(stem), [&o, panels, path = out(stem)] { barFigure(path, o, panels); }});
+  };
+  bars("table1.csv", "table1", {{"accepted", "Table 1: windows the SVM accepts"}}, {3});
+  bars("table2.csv", "table2", {{"L_pose", "Table 2: L_pose"}, {"L_p_motion", "Table 2: L_p-motion"}}, {3, 4});
+  bars("table3.csv", "table3", {{"L_shape", "Table 3: L_shape (mm\u00b2)"}, {"L_s_motion", "Table 3: L_s-motion (mm\u00b2)"}},
+       {3, 4});
+  bars("table4.csv", "table4",
+       {{"true_speaker_confidence", "Table 4: confidence in the speaker"}, {"named", "Table 4: windows named right"}},
+       {3, 3});
+  bars("vid2vid.csv", "vid2vid", {{"psnr_db", "vid2vid: PSNR (dB)"}, {"ssim", "vid2vid: SSIM"}, {"flicker", "vid2vid: flicker"}},
+       {2, 4, 3});
+  if (fs::exists(in("poses.csv"))) {
+    const Table t(in("poses.csv"));
+    std::vector<std::string> speakers;  // in the file's order
+    std::map<std::string, std::vector<Series>> bySpeaker;
+    for (size_t r = 0; r < t.size(); ++r) {
+      const std::string& speaker = t.text(r, "speaker");
+      const std::string& method = t.text(r, "method");
+      std::vector<Series>& list = bySpeaker[speaker];
+      if (list.empty()) speakers.push_back(speaker);
+      if (list.empty() || list.back().method != method) list.push_back({method, {}, {}, {}});
+      constexpr double deg = 180.0 / M_PI;
+      list.back().pitch.push_back(t.number(r, "pose_Rx") * deg);
+      list.back().yaw.push_back(t.number(r, "pose_Ry") * deg);
+      list.back().roll.push_back(t.number(r, "pose_Rz") * deg);
+    }
+    for (const std::string& s : speakers) {
+      const std::string path = out("poses-" + fileStem(s));
+      jobs.push_back({path, [&o, s, path, series = bySpeaker[s]] { poseFigure(path, o, s, series); }});
+    }
+  }
+  std::error_code ec;
+  fs::create_directories(o.output, ec);
+  if (!fs::is_directory(o.output)) fail("--out {}: cannot make this folder", o.output);
+  std::vector<std::string> written;
+  for (const auto& [path, draw] : jobs) {
+    draw();
+    written.push_back(path);
+  }
+  return written;
+}
+
+}  // namespace posetalk

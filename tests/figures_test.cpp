@@ -1,0 +1,161 @@
+// src/eval/figures: bars to scale, one pose figure per speaker, the same
+// bytes every run, and bad CSVs refused before anything is written.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "src/core/error.h"
+#include "src/eval/figures.h"
+#include "tests/test_support.h"
+
+namespace posetalk {
+namespace {
+
+void write(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
+
+struct Image {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;
+};
+
+Image readPng(const std::string& path) {
+  auto in = OIIO::ImageInput::open(path);
+  EXPECT_TRUE(in) << path;
+  Image im;
+  if (!in) return im;
+  const OIIO::ImageSpec& spec = in->spec();
+  im.width = spec.width, im.height = spec.height;
+  std::vector<uint8_t> all(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
+  in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, all.data());
+  for (size_t i = 0; i < size_t(spec.width) * size_t(spec.height); ++i) {
+    for (int c = 0; c < 3; ++c) im.rgb.push_back(all[i * size_t(spec.nchannels) + size_t(c)]);
+  }
+  return im;
+}
+
+// Pixels of exactly a method's colour (give or take rounding) with x in [x0, x1).
+size_t countColour(const Image& im, const std::string& method, int x0, int x1) {
+  const auto c = methodColour(method);
+  size_t n = 0;
+  for (int y = 0; y < im.height; ++y) {
+    for (int x = x0; x < x1; ++x) {
+      const uint8_t* p = &im.rgb[(size_t(y) * size_t(im.width) + size_t(x)) * 3];
+      bool same = true;
+      for (int k = 0; k < 3; ++k) same = same && std::abs(int(p[k]) - int(std::lround(c[size_t(k)] * 255))) <= 1;
+      n += same;
+    }
+  }
+  return n;
+}
+
+TEST(Figures, BarsAreToScale) {
+  test::ScratchDir dir;
+  write(dir / "table2.csv",
+        "method,L_pose,L_p_motion,windows\nMean,1.0,0.02,8\nCNN,2.0,0.01,8\nPoseGAN,0.5,0.04,8\n");
+  FigureOptions o;
+  o.input = dir.path(), o.output = dir / "figs";
+  const std::vector<std::string> written = makeFigures(o);
+  ASSERT_EQ(written, std::vector<std::string>{dir / "figs/table2.png"});
+  const Image im = readPng(written[0]);
+  EXPECT_EQ(im.width, 600);  // two panels of 300 points
+  EXPECT_EQ(im.height, 280);
+  // The first panel (L_pose): CNN's bar twice Mean's, PoseGAN's half (the bars are as wide).
+  const double cnn = double(countColour(im, "CNN", 0, 300)), mean = double(countColour(im, "Mean", 0, 300)),
+               gan = double(countColour(im, "PoseGAN", 0, 300));
+  ASSERT_GT(gan, 100);
+  EXPECT_NEAR(cnn / mean, 2.0, 0.1);
+  EXPECT_NEAR(gan / mean, 0.5, 0.05);
+  // The second (L_p-motion): PoseGAN's the tallest.
+  EXPECT_GT(countColour(im, "PoseGAN", 300, 600), countColour(im, "Mean", 300, 600));
+  // --scale 2: twice the pixels each way.
+  o.scale = 2;
+  o.output = dir / "figs2";
+  EXPECT_EQ(readPng(makeFigures(o)[0]).width, 1200);
+}
+
+TEST(Figures, PosesGiveAFigurePerSpeakerTheSameBytesEveryRun) {
+  test::ScratchDir dir;
+  std::string poses = "speaker,method,frame,pose_Rx,pose_Ry,pose_Rz,pose_Tx,pose_Ty,pose_Tz\n";
+  for (const char* speaker : {"ada", "boris"}) {
+    for (const char* method : {"Real", "PoseGAN", "Mean"}) {
+      for (int f = 0; f < 256; ++f) {
+        const double a = std::string(method) == "Mean" ? 0.0 : 0.1 * std::sin(f * 0.05 + (method[0] == 'R'));
+        poses += fmt::format("{},{},{},{},{},{},0,0,650\n", speaker, method, f, a, 2 * a, -a);
+      }
+    }
+  }
+  write(dir / "poses.csv", poses);
+  write(dir / "vid2vid.csv", "method,psnr_db,ssim,flicker,frames\nIdentity (the rendering),6.4,0.54,1.2,240\n"
+                             "Temporal generator,23.3,0.77,1.1,240\n");
+  FigureOptions o;
+  o.input = dir.path(), o.output = dir / "a";
+  const std::vector<std::string> first = makeFigures(o);
+  ASSERT_EQ(first.size(), 3u);
+  EXPECT_EQ(first[0], dir / "a/vid2vid.png");
+  EXPECT_EQ(first[1], dir / "a/poses-ada.png");
+  EXPECT_EQ(first[2], dir / "a/poses-boris.png");
+  const Image ada = readPng(first[1]);
+  EXPECT_GT(countColour(ada, "Real", 0, ada.width), 500u) << "the real motion is drawn";
+  EXPECT_GT(countColour(ada, "PoseGAN", 0, ada.width), 50u);
+  o.output = dir / "b";
+  const std::vector<std::string> second = makeFigures(o);
+  for (size_t i = 0; i < first.size(); ++i) EXPECT_EQ(test::readFile(first[i]), test::readFile(second[i])) << first[i];
+  o.format = "svg", o.output = dir / "svg";
+  const std::vector<std::string> svg = makeFigures(o);
+  ASSERT_EQ(svg.size(), 3u);
+  EXPECT_EQ(svg[1], dir / "svg/poses-ada.svg");
+  EXPECT_NE(test::readFile(svg[1]).find("<svg"), std::string::npos);
+}
+
+void expectError(const FigureOptions& o, const std::string& what) {
+  try {
+    makeFigures(o);
+    ADD_FAILURE() << "no error; expected " << what;
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
+
+TEST(Figures, BadInputsAreNamedAndNothingIsWritten) {
+  test::ScratchDir dir;
+  FigureOptions o;
+  o.input = dir / "missing", o.output = dir / "out";
+  expectError(o, "missing: no such folder");
+  o.input = dir.path();
+  expectError(o, "has none of table1-4.csv");
+  write(dir / "table1.csv", "method,accepted,mean_decision,windows\nReal,0.9,0.1,8\n");
+  write(dir / "table2.csv", "method,L_pose,L_p_motion,windows\nMean,1.0,0.02,8\nCNN,abc,0.01,8\n");
+  expectError(o, "table2.csv:3: L_pose is \"abc\", expected a number");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out")) << "table1.csv was fine, but nothing is written";
+  write(dir / "table2.csv", "method,L_pose,windows\nMean,1.0,8\n");
+  expectError(o, "table2.csv: no L_p_motion column");
+  write(dir / "table2.csv", "method,L_pose,L_p_motion,windows\n");
+  expectError(o, "table2.csv: has a header but no rows");
+  std::filesystem::remove(dir / "table2.csv");
+  o.format = "pdf";
+  expectError(o, "--format pdf: expected png or svg");
+  o.format = "png";
+  write(dir / "file", "");
+  o.output = dir / "file";
+  expectError(o, "cannot make this folder");
+}
+
+TEST(FiguresCli, WritesBesideTheCsvsOrFailsInOneLine) {
+  test::ScratchDir dir;
+  write(dir / "table4.csv", "method,true_speaker_confidence,named,rival,rival_confidence,windows\n"
+                            "Real,0.99,1.0,boris,0.01,8\nPoseGAN,0.8,0.9,boris,0.1,8\n");
+  test::CommandResult r = test::posetalk("figures --eval " + test::quote(dir.path()));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(readPng(dir / "table4.png").width, 600);
+  r = test::posetalk("figures --eval " + test::quote(dir / "nope"));
+  EXPECT_EQ(r.exitCode, 1);
+  ASSERT_EQ(r.errLines().size(), 1u) << r.err;
+  EXPECT_NE(r.err.find("posetalk figures: error: "), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace posetalk
