@@ -1,9 +1,12 @@
 #!/bin/sh
-# The paper's tables for the shipped models on their synthetic test split:
-# trains the fixed-identity face baseline with the shipped models' recipe
-# (the CNN baseline is shipped: models/cnn.pose), then runs `posetalk eval`
-# into $WORK/eval (eval.md, table1.csv ... table4.csv, poses.csv) and draws
-# them (`posetalk figures`: table1.png ... table4.png, poses-<speaker>.png).
+# The paper's tables for the shipped models on their synthetic test split.
+# First the baselines the shipped models do not include, with the shipped
+# models' recipes: the fixed-identity face model, and the CNN baseline
+# (models/cnn.pose, pretrained on everyone) fine-tuned to each speaker as
+# PoseGAN was (20 epochs, batch 16), so that PoseGAN and the CNN differ only
+# in the GAN loss. Then `posetalk eval` into $WORK/eval (eval.md,
+# table1.csv ... table4.csv, poses.csv), drawn by `posetalk figures`
+# (table1.png ... table4.png, poses-<speaker>.png). About 5 minutes.
 # Run after scripts/train-default-models.sh (it reuses its dataset).
 set -eu
 POSETALK=${POSETALK:-build/posetalk}
@@ -13,6 +16,10 @@ THREADS=${THREADS:-2}
 [ -d "$WORK/speakers" ] || "$POSETALK" dataset synth -o "$WORK/speakers" --speakers 5 --minutes 10 --seed 0
 [ -f "$WORK/fixed.face" ] || "$POSETALK" train pgface --fixed-identity --data "$WORK/speakers" -o "$WORK/fixed.face" \
   --epochs 20 --stride 3 --seed 0 --threads "$THREADS"
-"$POSETALK" eval --data "$WORK/speakers" --posegan "$MODELS/posegan-{speaker}.pose" --cnn "$MODELS/cnn.pose" \
+for speaker in ada boris chen dana emil; do
+  [ -f "$WORK/cnn-$speaker.pose" ] || "$POSETALK" train posegan --no-gan --data "$WORK/speakers" --speaker "$speaker" \
+    --init "$MODELS/cnn.pose" -o "$WORK/cnn-$speaker.pose" --epochs 20 --batch 16 --stride 10 --seed 0 --threads "$THREADS"
+done
+"$POSETALK" eval --data "$WORK/speakers" --posegan "$MODELS/posegan-{speaker}.pose" --cnn "$WORK/cnn-{speaker}.pose" \
   --pgface "$MODELS/pgface.face" --fixed-identity "$WORK/fixed.face" --out "$WORK/eval"
 "$POSETALK" figures --eval "$WORK/eval"

@@ -77,22 +77,36 @@ TEST(Figures, BarsAreToScale) {
   EXPECT_EQ(readPng(makeFigures(o)[0]).width, 1200);
 }
 
-TEST(Figures, PosesGiveAFigurePerSpeakerTheSameBytesEveryRun) {
-  test::ScratchDir dir;
-  std::string poses = "speaker,method,frame,pose_Rx,pose_Ry,pose_Rz,pose_Tx,pose_Ty,pose_Tz\n";
-  for (const char* speaker : {"ada", "boris"}) {
-    for (const char* method : {"Real", "PoseGAN", "Mean"}) {
+std::string posesCsv(bool byFrame) {
+  std::string csv = "speaker,method,frame,pose_Rx,pose_Ry,pose_Rz,pose_Tx,pose_Ty,pose_Tz\n";
+  auto row = [&](const std::string& speaker, const std::string& method, int f) {
+    const double shift = speaker == "boris" ? 0.2 : 0.0;  // boris turns the other way
+    const double a = method == "Mean" ? 0.0 : 0.1 * std::sin(f * 0.05 + (method == "Real"));
+    csv += fmt::format("{},{},{},{},{},{},0,0,650\n", speaker, method, f, a, 2 * a - shift, -a);
+  };
+  const std::vector<std::string> speakers = {"ada", "boris"}, methods = {"Real", "PoseGAN", "Mean"};
+  for (const std::string& s : speakers) {
+    if (byFrame) {  // methods interleaved, as a tool that sorts by frame writes them
       for (int f = 0; f < 256; ++f) {
-        const double a = std::string(method) == "Mean" ? 0.0 : 0.1 * std::sin(f * 0.05 + (method[0] == 'R'));
-        poses += fmt::format("{},{},{},{},{},{},0,0,650\n", speaker, method, f, a, 2 * a, -a);
+        for (const std::string& m : methods) row(s, m, f);
+      }
+    } else {
+      for (const std::string& m : methods) {
+        for (int f = 0; f < 256; ++f) row(s, m, f);
       }
     }
   }
-  write(dir / "poses.csv", poses);
-  write(dir / "vid2vid.csv", "method,psnr_db,ssim,flicker,frames\nIdentity (the rendering),6.4,0.54,1.2,240\n"
-                             "Temporal generator,23.3,0.77,1.1,240\n");
+  return csv;
+}
+
+TEST(Figures, PosesGiveAFigurePerSpeakerTheSameBytesEveryRun) {
+  test::ScratchDir dir;
+  std::filesystem::create_directories(dir / "in");
+  write(dir / "in/poses.csv", posesCsv(false));
+  write(dir / "in/vid2vid.csv", "method,psnr_db,ssim,flicker,frames\nIdentity (the rendering),6.4,0.54,1.2,240\n"
+                                "Temporal generator,23.3,0.77,1.1,240\n");
   FigureOptions o;
-  o.input = dir.path(), o.output = dir / "a";
+  o.input = dir / "in", o.output = dir / "a";
   const std::vector<std::string> first = makeFigures(o);
   ASSERT_EQ(first.size(), 3u);
   EXPECT_EQ(first[0], dir / "a/vid2vid.png");
@@ -101,14 +115,22 @@ TEST(Figures, PosesGiveAFigurePerSpeakerTheSameBytesEveryRun) {
   const Image ada = readPng(first[1]);
   EXPECT_GT(countColour(ada, "Real", 0, ada.width), 500u) << "the real motion is drawn";
   EXPECT_GT(countColour(ada, "PoseGAN", 0, ada.width), 50u);
+  EXPECT_NE(test::readFile(first[1]), test::readFile(first[2])) << "boris's figure shows boris's poses";
   o.output = dir / "b";
   const std::vector<std::string> second = makeFigures(o);
   for (size_t i = 0; i < first.size(); ++i) EXPECT_EQ(test::readFile(first[i]), test::readFile(second[i])) << first[i];
+  // Rows in another order make the same figures.
+  write(dir / "in/poses.csv", posesCsv(true));
+  o.output = dir / "c";
+  const std::vector<std::string> sorted = makeFigures(o);
+  for (size_t i = 0; i < first.size(); ++i) EXPECT_EQ(test::readFile(first[i]), test::readFile(sorted[i])) << first[i];
   o.format = "svg", o.output = dir / "svg";
   const std::vector<std::string> svg = makeFigures(o);
   ASSERT_EQ(svg.size(), 3u);
   EXPECT_EQ(svg[1], dir / "svg/poses-ada.svg");
   EXPECT_NE(test::readFile(svg[1]).find("<svg"), std::string::npos);
+  o.output = dir / "svg2";
+  EXPECT_EQ(test::readFile(makeFigures(o)[1]), test::readFile(svg[1]));
 }
 
 void expectError(const FigureOptions& o, const std::string& what) {
@@ -133,9 +155,25 @@ TEST(Figures, BadInputsAreNamedAndNothingIsWritten) {
   EXPECT_FALSE(std::filesystem::exists(dir / "out")) << "table1.csv was fine, but nothing is written";
   write(dir / "table2.csv", "method,L_pose,windows\nMean,1.0,8\n");
   expectError(o, "table2.csv: no L_p_motion column");
+  // A table eval left empty (no face models: Table 3) is skipped; nothing to draw at all is an error.
   write(dir / "table2.csv", "method,L_pose,L_p_motion,windows\n");
-  expectError(o, "table2.csv: has a header but no rows");
+  std::filesystem::remove(dir / "table1.csv");
+  expectError(o, "its CSVs have no rows to draw");
+  write(dir / "table1.csv", "method,accepted,mean_decision,windows\nReal,0.9,0.1,8\n");
+  EXPECT_EQ(makeFigures(o), std::vector<std::string>{dir / "out/table1.png"});
+  std::filesystem::remove_all(dir / "out");
   std::filesystem::remove(dir / "table2.csv");
+  const std::string header = "speaker,method,frame,pose_Rx,pose_Ry,pose_Rz,pose_Tx,pose_Ty,pose_Tz\n";
+  write(dir / "poses.csv", header + "ada,Real,0,0,0,0,0,0,650\nada,Real,0,0,0,0,0,0,650\n");
+  expectError(o, "poses.csv:3: a second row for ada, Real, frame 0");
+  write(dir / "poses.csv", header + "ada,Real,0,0,0,0,0,0,650\nada,Real,2,0,0,0,0,0,650\n");
+  expectError(o, "ada, Real has 2 rows for frames 0 to 2: frames are missing");
+  write(dir / "poses.csv", header + "a.b,Real,0,0,0,0,0,0,650\na_b,Real,0,0,0,0,0,0,650\n");
+  expectError(o, "speakers \"a.b\" and \"a_b\" would both be drawn to poses-a_b.png");
+  write(dir / "poses.csv", header + "ada,Real,1.5,0,0,0,0,0,650\n");
+  expectError(o, "poses.csv:2: frame is 1.5");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  std::filesystem::remove(dir / "poses.csv");
   o.format = "pdf";
   expectError(o, "--format pdf: expected png or svg");
   o.format = "png";

@@ -328,7 +328,21 @@ TEST(ModelEval, TablesTwoAndThreeOnTheTestSplit) {
   // Every method's poses over each speaker's first test window, for the figures.
   const std::string poses = test::readFile(dir / "poses.csv");
   EXPECT_EQ(poses.rfind("speaker,method,frame,pose_Rx,pose_Ry,pose_Rz,pose_Tx,pose_Ty,pose_Tz\n", 0), 0u);
-  EXPECT_NE(poses.find("\nada,Real,0,"), std::string::npos);
+  const size_t at = poses.find("\nada,Real,0,");
+  ASSERT_NE(at, std::string::npos);
+  {  // the real track is the first test clip's tracked pose, in radians and millimetres
+    const DatasetInfo info = readDataset(o.dataset);
+    const DatasetSpeaker& ada = *info.speaker("ada");
+    const auto first = std::find_if(ada.clips.begin(), ada.clips.end(), [](const DatasetClip& c) { return c.split == Split::Test; });
+    ASSERT_NE(first, ada.clips.end());
+    const HeadPose truth = posesFromNpy(readClip(o.dataset, info, ada, *first).poses)[0];
+    double rx = 0, ry = 0, rz = 0, tx = 0, ty = 0, tz = 0;
+    ASSERT_EQ(std::sscanf(poses.c_str() + at, "\nada,Real,0,%lf,%lf,%lf,%lf,%lf,%lf", &rx, &ry, &rz, &tx, &ty, &tz), 6);
+    EXPECT_NEAR(rx, truth.pitch, 1e-5);
+    EXPECT_NEAR(ry, truth.yaw, 1e-5);
+    EXPECT_NEAR(rz, truth.roll, 1e-5);
+    EXPECT_NEAR(tz, truth.tz, 1e-3);
+  }
   EXPECT_NE(poses.find("\nboris,PoseGAN,31,"), std::string::npos);  // one window of 32
   EXPECT_EQ(poses.find("\nboris,PoseGAN,32,"), std::string::npos);
   FigureOptions figures;

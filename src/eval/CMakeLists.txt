@@ -7,8 +7,8 @@ find_path(LIBSVM_INCLUDE_DIR libsvm/svm.h REQUIRED)
 add_library(posetalk_eval dataset_checks.cpp model_eval.cpp speaker_classifier.cpp)
 target_include_directories(posetalk_eval PRIVATE "${LIBSVM_INCLUDE_DIR}")
 target_link_libraries(posetalk_eval PUBLIC posetalk_data posetalk_motion PRIVATE "${LIBSVM_LIBRARY}" ${TORCH_LIBRARIES} posetalk_warnings)
-# figures: plots of eval's CSVs with cairo (PNG, SVG); no torch, so the
-# figures command and its tests build without the learning code.
+# figures: plots of eval's CSVs with cairo (PNG, SVG). The library needs no
+# torch (it reads only the CSVs).
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo cairo-svg)
 add_library(posetalk_figures figures.cpp)
 target_link_libraries(posetalk_figures PUBLIC posetalk_core PRIVATE PkgConfig::CAIRO posetalk_warnings)

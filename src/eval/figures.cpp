@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <sstream>
 
@@ -43,9 +44,10 @@ class Table {
       rows_.push_back(split(line));
       lines_.push_back(n);
     }
-    if (rows_.empty()) fail("{}: has a header but no rows", path);
   }
-  size_t size() const { return rows_.size(); }
+  size_t size() const { return rows_.size(); }  // 0 for a table eval left empty (e.g. no face models)
+  size_t line(size_t row) const { return lines_[row]; }
+  const std::string& path() const { return path_; }
   const std::string& text(size_t row, const std::string& name) const {
     const size_t c = column(name);
     if (c >= rows_[row].size()) fail("{}:{}: missing the {} value", path_, lines_[row], name);
@@ -83,6 +85,37 @@ class Table {
 
 using Colour = std::array<double, 3>;
 
+// cairo numbers an SVG's surfaces ("surface7") by a counter of the whole
+// process, so a figure's bytes would depend on the figures drawn before it:
+// number them from 1 in each file instead.
+void renumberSurfaces(const std::string& path, const std::string& target) {
+  std::string svg;
+  {
+    std::ifstream f(path, std::ios::binary);
+    svg.assign(std::istreambuf_iterator<char>(f), {});
+  }
+  static const std::string kWord = "surface";
+  std::map<std::string, std::string> renamed;
+  std::string out;
+  size_t at = 0;
+  for (size_t hit; (hit = svg.find(kWord, at)) != std::string::npos;) {
+    size_t end = hit + kWord.size();
+    while (end < svg.size() && std::isdigit(static_cast<unsigned char>(svg[end]))) ++end;
+    out.append(svg, at, end - at);
+    if (end > hit + kWord.size()) {
+      const std::string number = svg.substr(hit + kWord.size(), end - hit - kWord.size());
+      const auto it = renamed.emplace(number, std::to_string(renamed.size() + 1)).first;
+      out.resize(out.size() - number.size());
+      out += it->second;
+    }
+    at = end;
+  }
+  out.append(svg, at, std::string::npos);
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << out;
+  if (!f.flush()) fail("{}: cannot write the figure", target);
+}
+
 // A cairo surface that becomes `path` (through a temporary file) when done.
 class Canvas {
  public:
@@ -95,7 +128,13 @@ class Canvas {
     if (png_) cairo_scale(cr_, scale, scale);
     cairo_set_source_rgb(cr_, 1, 1, 1);
     cairo_paint(cr_);
-    cairo_select_font_face(cr_, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+    // Text rendered the same whatever the user's fontconfig says about hinting and antialiasing.
+    cairo_font_options_t* fonts = cairo_font_options_create();
+    cairo_font_options_set_antialias(fonts, CAIRO_ANTIALIAS_GRAY);
+    cairo_font_options_set_hint_style(fonts, CAIRO_HINT_STYLE_NONE);
+    cairo_font_options_set_hint_metrics(fonts, CAIRO_HINT_METRICS_OFF);
+    cairo_set_font_options(cr_, fonts);
+    cairo_font_options_destroy(fonts);
   }
   ~Canvas() {
     cairo_destroy(cr_);
@@ -111,6 +150,7 @@ class Canvas {
     cairo_surface_finish(surface_);
     if (status == CAIRO_STATUS_SUCCESS) status = cairo_surface_status(surface_);
     if (status != CAIRO_STATUS_SUCCESS) fail("{}: cannot write the figure: {}", out_.target(), cairo_status_to_string(status));
+    if (!png_) renumberSurfaces(out_.temp(), out_.target());
     out_.commit();
   }
 
@@ -163,11 +203,16 @@ struct Axis {
   int decimals = 1;
   Axis(double a, double b, bool fromZero) {
     if (fromZero) a = std::min(a, 0.0), b = std::max(b, 0.0);
-    if (!(b > a)) a -= 0.5, b += 0.5;
+    if (fromZero && a == 0 && b == 0) b = 1;  // all zero: a 0-1 axis
+    // A constant: widen by a little, relative to the value so that large values widen too.
+    if (!(b - a > 1e-9 * std::max(std::abs(a), std::abs(b)))) {
+      const double pad = std::max(0.5, 1e-3 * std::abs(a));
+      a -= pad, b += pad;
+    }
     const double raw = (b - a) / 5, mag = std::pow(10.0, std::floor(std::log10(raw))), f = raw / mag;
     step = (f < 1.5 ? 1 : f < 3 ? 2 : f < 7 ? 5 : 10) * mag;
     lo = std::floor(a / step) * step, hi = std::ceil(b / step) * step;
-    decimals = std::max(0, int(-std::floor(std::log10(step) + 1e-9)));
+    decimals = std::min(6, std::max(0, int(-std::floor(std::log10(step) + 1e-9))));
   }
   double map(double v, double top, double bottom) const { return bottom - (v - lo) / (hi - lo) * (bottom - top); }
   std::vector<double> ticks() const {
@@ -288,7 +333,9 @@ void poseFigure(const std::string& path, const FigureOptions& o, const std::stri
       for (double v : values(s)) lo = std::min(lo, v), hi = std::max(hi, v);
     }
     const double top = legend + panel * k + 8, bottom = legend + panel * (k + 1) - 14, left = 56, right = width - 16;
-    const Axis axis(lo, hi, false), time(0, double(std::max<size_t>(frames, 2) - 1), true);
+    const Axis axis(lo, hi, false);
+    Axis time(0, double(std::max<size_t>(frames, 2) - 1), true);
+    if (time.step < 1) time.step = 1, time.decimals = 0;  // whole frames
     drawYAxis(cr, axis, left, right, top, bottom);
     cairo_save(cr);
     cairo_translate(cr, 14, (top + bottom) / 2);
@@ -351,7 +398,7 @@ std::array<double, 3> methodColour(const std::string& method) {
 
 std::vector<std::string> makeFigures(const FigureOptions& o) {
   if (o.format != "png" && o.format != "svg") fail("--format {}: expected png or svg", o.format);
-  if (!(o.scale > 0 && o.scale <= 8)) fail("--scale {}: expected a number above 0, at most 8", o.scale);
+  if (!(o.scale >= 0.25 && o.scale <= 8)) fail("--scale {}: expected a number from 0.25 to 8", o.scale);
   if (!fs::is_directory(o.input)) fail("{}: no such folder (expected the folder eval --out wrote)", o.input);
   const auto in = [&](const char* name) { return (fs::path(o.input) / name).string(); };
   const auto out = [&](const std::string& stem) { return (fs::path(o.output) / (stem + "." + o.format)).string(); };
@@ -365,7 +412,9 @@ std::vector<std::string> makeFigures(const FigureOptions& o) {
   auto bars = [&](const char* csv, const std::string& stem, std::vector<std::pair<std::string, std::string>> columns,
                   std::vector<int> decimals) {
     if (!fs::exists(in(csv))) return;
-    const std::vector<BarPanel> panels = barPanels(Table(in(csv)), columns, decimals);
+    const Table table(in(csv));
+    if (table.size() == 0) return;  // a table eval had nothing for
+    const std::vector<BarPanel> panels = barPanels(table, columns, decimals);
     jobs.push_back({out(stem), [&o, panels, path = out(stem)] { barFigure(path, o, panels); }});
   };
   bars("table1.csv", "table1", {{"accepted", "Table 1: windows the SVM accepts"}}, {3});
@@ -379,24 +428,50 @@ std::vector<std::string> makeFigures(const FigureOptions& o) {
        {2, 4, 3});
   if (fs::exists(in("poses.csv"))) {
     const Table t(in("poses.csv"));
-    std::vector<std::string> speakers;  // in the file's order
+    // One series per (speaker, method), in the order they first appear; rows
+    // may come in any order, each frame of a series exactly once.
+    std::vector<std::string> speakers;
     std::map<std::string, std::vector<Series>> bySpeaker;
+    std::map<std::pair<std::string, std::string>, std::map<long, std::array<double, 3>>> frames;
     for (size_t r = 0; r < t.size(); ++r) {
       const std::string& speaker = t.text(r, "speaker");
       const std::string& method = t.text(r, "method");
-      std::vector<Series>& list = bySpeaker[speaker];
-      if (list.empty()) speakers.push_back(speaker);
-      if (list.empty() || list.back().method != method) list.push_back({method, {}, {}, {}});
+      if (speaker.empty() || method.empty()) fail("{}:{}: no speaker or no method", t.path(), t.line(r));
+      const double f = t.number(r, "frame");
+      if (f < 0 || f != std::floor(f)) fail("{}:{}: frame is {}, expected a frame number", t.path(), t.line(r), f);
+      auto& series = frames[{speaker, method}];
+      if (series.empty()) {
+        if (!bySpeaker.count(speaker)) speakers.push_back(speaker);
+        bySpeaker[speaker].push_back({method, {}, {}, {}});
+      }
       constexpr double deg = 180.0 / M_PI;
-      list.back().pitch.push_back(t.number(r, "pose_Rx") * deg);
-      list.back().yaw.push_back(t.number(r, "pose_Ry") * deg);
-      list.back().roll.push_back(t.number(r, "pose_Rz") * deg);
+      const std::array<double, 3> v = {t.number(r, "pose_Rx") * deg, t.number(r, "pose_Ry") * deg,
+                                       t.number(r, "pose_Rz") * deg};
+      if (!series.emplace(long(f), v).second) {
+        fail("{}:{}: a second row for {}, {}, frame {}", t.path(), t.line(r), speaker, method, long(f));
+      }
     }
+    std::map<std::string, std::string> stems;  // file stem -> speaker
     for (const std::string& s : speakers) {
-      const std::string path = out("poses-" + fileStem(s));
+      for (Series& series : bySpeaker[s]) {
+        const auto& rows = frames[{s, series.method}];
+        if (rows.rbegin()->first + 1 != long(rows.size())) {
+          fail("{}: {}, {} has {} rows for frames 0 to {}: frames are missing", t.path(), s, series.method,
+               rows.size(), rows.rbegin()->first);
+        }
+        for (const auto& [frame, v] : rows) {
+          series.pitch.push_back(v[0]), series.yaw.push_back(v[1]), series.roll.push_back(v[2]);
+        }
+      }
+      const std::string stem = "poses-" + fileStem(s);
+      if (const auto [it, fresh] = stems.emplace(stem, s); !fresh) {
+        fail("{}: speakers \"{}\" and \"{}\" would both be drawn to {}.{}", t.path(), it->second, s, stem, o.format);
+      }
+      const std::string path = out(stem);
       jobs.push_back({path, [&o, s, path, series = bySpeaker[s]] { poseFigure(path, o, s, series); }});
     }
   }
+  if (jobs.empty()) fail("{}: its CSVs have no rows to draw", o.input);
   std::error_code ec;
   fs::create_directories(o.output, ec);
   if (!fs::is_directory(o.output)) fail("--out {}: cannot make this folder", o.output);
