@@ -27,11 +27,11 @@ TEST(Vid2VidMetrics, PsnrAndSsimOnKnownImages) {
   const int w = 24, h = 20;
   std::vector<uint8_t> a(size_t(w) * h * 3), b;
   for (size_t i = 0; i < a.size(); ++i) a[i] = uint8_t((i * 37) % 200 + 20);
-  EXPECT_EQ(psnr(a, a), 100.0);
+  EXPECT_EQ(psnr(a.data(), a.data(), a.size()), 100.0);
   EXPECT_NEAR(ssim(a.data(), a.data(), w, h), 1.0, 1e-9);
   b = a;
   for (uint8_t& v : b) v = uint8_t(v + 10);  // MSE 100
-  EXPECT_NEAR(psnr(a, b), 10 * std::log10(255.0 * 255.0 / 100.0), 1e-9);
+  EXPECT_NEAR(psnr(a.data(), b.data(), a.size()), 10 * std::log10(255.0 * 255.0 / 100.0), 1e-9);
   // A brightness shift keeps the structure; scrambling it does not.
   std::vector<uint8_t> c = a;
   std::reverse(c.begin(), c.end());

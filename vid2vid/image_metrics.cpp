@@ -45,11 +45,6 @@ constexpr size_t kExamples = 3;
 
 }  // namespace
 
-double psnr(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b) {
-  POSETALK_CHECK(a.size() == b.size());
-  return psnr(a.data(), b.data(), a.size());
-}
-
 double psnr(const uint8_t* a, const uint8_t* b, size_t n) {
   POSETALK_CHECK(n > 0);
   double se = 0;

@@ -224,12 +224,15 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
     // Every frame is a pair for the image discriminators; consecutive frames for the temporal one.
     const torch::Tensor renders = torch::cat(render), reals = torch::cat(real), fakes = torch::cat(fake),
                         weights = torch::cat(weight);
-    std::vector<torch::Tensor> realSeqs, fakeSeqs;
-    for (size_t j = 1; j < span; ++j) {
-      realSeqs.push_back(torch::cat({render[j - 1], render[j], real[j - 1], real[j]}, 1));
-      fakeSeqs.push_back(torch::cat({render[j - 1], render[j], fake[j - 1], fake[j]}, 1));
+    torch::Tensor realSeq, fakeSeq;  // the temporal discriminator's inputs (the temporal model only)
+    if (temporal) {
+      std::vector<torch::Tensor> realSeqs, fakeSeqs;
+      for (size_t j = 1; j < span; ++j) {
+        realSeqs.push_back(torch::cat({render[j - 1], render[j], real[j - 1], real[j]}, 1));
+        fakeSeqs.push_back(torch::cat({render[j - 1], render[j], fake[j - 1], fake[j]}, 1));
+      }
+      realSeq = torch::cat(realSeqs), fakeSeq = torch::cat(fakeSeqs);
     }
-    const torch::Tensor realSeq = torch::cat(realSeqs), fakeSeq = torch::cat(fakeSeqs);
 
     // Discriminators.
     optDImage.zero_grad(), optDTemporal.zero_grad();

@@ -139,8 +139,7 @@ std::vector<uint8_t> vid2vidExamples(const Vid2VidData& data, const std::vector<
 std::string vid2vidCsv(const std::vector<Vid2VidScore>& scores);
 
 // Image quality on RGB8 images of the same size.
-double psnr(const std::vector<uint8_t>& a, const std::vector<uint8_t>& b);  // dB, over all channels
-double psnr(const uint8_t* a, const uint8_t* b, size_t bytes);
+double psnr(const uint8_t* a, const uint8_t* b, size_t bytes);  // dB, over all channels
 double ssim(const uint8_t* a, const uint8_t* b, int width, int height);      // mean over channels, 11x11 Gaussian
 
 }  // namespace posetalk

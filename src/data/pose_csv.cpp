@@ -7,31 +7,17 @@
 #include <sstream>
 
 #include "src/core/atomic_output.h"
+#include "src/core/csv.h"
 #include "src/core/error.h"
 
 namespace posetalk {
-namespace {
-
-std::string trim(const std::string& s) {
-  const size_t a = s.find_first_not_of(" \t\r"), b = s.find_last_not_of(" \t\r");
-  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
-}
-
-std::vector<std::string> splitCsv(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  for (std::string cell; std::getline(ss, cell, ',');) out.push_back(trim(cell));
-  return out;
-}
-
-}  // namespace
 
 PoseSequence readPoseCsv(const std::string& path) {
   std::ifstream f(path);
   if (!f) fail("{}: no such file", path);
   std::string line;
   if (!std::getline(f, line)) fail("{}: is empty, expected a CSV with a header row", path);
-  const std::vector<std::string> header = splitCsv(line);
+  const std::vector<std::string> header = splitCsvLine(line);
   std::map<std::string, size_t> col;
   for (size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
   const char* needed[] = {"pose_Tx", "pose_Ty", "pose_Tz", "pose_Rx", "pose_Ry", "pose_Rz"};
@@ -42,14 +28,13 @@ PoseSequence readPoseCsv(const std::string& path) {
   size_t lineNo = 1;
   while (std::getline(f, line)) {
     ++lineNo;
-    if (trim(line).empty()) continue;
-    const std::vector<std::string> cells = splitCsv(line);
+    if (trimCsvCell(line).empty()) continue;
+    const std::vector<std::string> cells = splitCsvLine(line);
     auto number = [&](const std::string& name) {
       const size_t i = col.at(name);
       if (i >= cells.size()) fail("{}:{}: missing the {} value", path, lineNo, name);
-      char* end = nullptr;
-      const double v = std::strtod(cells[i].c_str(), &end);
-      if (cells[i].empty() || *end != '\0' || !std::isfinite(v)) {
+      double v = 0;
+      if (!parseCsvNumber(cells[i], v)) {
         fail("{}:{}: {} is \"{}\", expected a number", path, lineNo, name, cells[i]);
       }
       return v;

@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "src/core/atomic_output.h"
+#include "src/core/csv.h"
 #include "src/core/error.h"
 
 namespace posetalk {
@@ -23,11 +24,6 @@ namespace {
 namespace fs = std::filesystem;
 
 // --- the CSVs ----------------------------------------------------------------
-
-std::string trim(const std::string& s) {
-  const size_t a = s.find_first_not_of(" \t\r"), b = s.find_last_not_of(" \t\r");
-  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
-}
 
 // A CSV with a header row; cells looked up by column name, errors naming
 // the file, the line and the column.
@@ -38,10 +34,10 @@ class Table {
     if (!f) fail("{}: cannot be read", path);
     std::string line;
     if (!std::getline(f, line)) fail("{}: is empty, expected a CSV with a header row", path);
-    header_ = split(line);
+    header_ = splitCsvLine(line);
     for (size_t n = 2; std::getline(f, line); ++n) {
-      if (trim(line).empty()) continue;
-      rows_.push_back(split(line));
+      if (trimCsvCell(line).empty()) continue;
+      rows_.push_back(splitCsvLine(line));
       lines_.push_back(n);
     }
   }
@@ -55,21 +51,14 @@ class Table {
   }
   double number(size_t row, const std::string& name) const {
     const std::string& cell = text(row, name);
-    char* end = nullptr;
-    const double v = std::strtod(cell.c_str(), &end);
-    if (cell.empty() || *end != '\0' || !std::isfinite(v)) {
+    double v = 0;
+    if (!parseCsvNumber(cell, v)) {
       fail("{}:{}: {} is \"{}\", expected a number", path_, lines_[row], name, cell);
     }
     return v;
   }
 
  private:
-  static std::vector<std::string> split(const std::string& line) {
-    std::vector<std::string> out;
-    std::stringstream ss(line);
-    for (std::string cell; std::getline(ss, cell, ',');) out.push_back(trim(cell));
-    return out;
-  }
   size_t column(const std::string& name) const {
     const auto it = std::find(header_.begin(), header_.end(), name);
     if (it == header_.end()) fail("{}: no {} column", path_, name);

@@ -1,0 +1,33 @@
+// The CSV cell handling the readers share (OpenFace pose files, eval's
+// tables): comma-separated cells, spaces around them ignored (OpenFace pads
+// its header names), numbers that must be finite.
+#pragma once
+
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace posetalk {
+
+inline std::string trimCsvCell(const std::string& s) {
+  const size_t a = s.find_first_not_of(" \t\r"), b = s.find_last_not_of(" \t\r");
+  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+
+inline std::vector<std::string> splitCsvLine(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  for (std::string cell; std::getline(ss, cell, ',');) out.push_back(trimCsvCell(cell));
+  return out;
+}
+
+// The cell as a finite number; false for anything else (empty, text, nan, inf).
+inline bool parseCsvNumber(const std::string& cell, double& value) {
+  char* end = nullptr;
+  value = std::strtod(cell.c_str(), &end);
+  return !cell.empty() && *end == '\0' && std::isfinite(value);
+}
+
+}  // namespace posetalk
