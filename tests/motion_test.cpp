@@ -12,6 +12,7 @@
 #include "src/data/dataset.h"
 #include "src/data/synthetic_dataset.h"
 #include "src/face/builtin_head.h"
+#include "src/motion/lip_closure.h"
 #include "src/motion/pgface.h"
 #include "src/motion/posegan.h"
 #include "tests/test_support.h"
@@ -617,6 +618,54 @@ TEST(FinetuneCli, PersonalizesBothNetworksToOneSpeaker) {
                                   quote(dir / "x") + " -q");
   EXPECT_EQ(bad.exitCode, 1);
   EXPECT_NE(bad.err.find("--speaker nobody: not in dataset"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace posetalk
+
+namespace posetalk {
+namespace {
+
+// --- The lips close at /p b m/ (src/motion/lip_closure.h) -------------------
+
+TEST(LipClosure, WeightsCoverTheBilabialsFramesAndAtLeastOne) {
+  const std::vector<PhoneSegment> phones = {
+      {phoneIndex("M"), 0.30, 0.42, 0},    // frames 9.0-12.6 at 30 fps: 9..12 inside
+      {phoneIndex("AA"), 0.42, 0.90, 0},   // not a bilabial
+      {phoneIndex("P"), 1.334, 1.340, 0},  // shorter than a frame: frame 40 (1.333 s) still closes
+      {phoneIndex("B"), 2.00, 2.10, 0},
+  };
+  const std::vector<float> w = bilabialClosureWeights(phones, 30.0, 70);
+  ASSERT_EQ(w.size(), 70u);
+  for (int i : {9, 10, 11, 12, 40, 60, 61, 62}) EXPECT_FLOAT_EQ(w[size_t(i)], 1.0f) << "frame " << i;
+  EXPECT_GT(w[13], 0.3f);                 // falling off after the phone (13 ms: 0.51)...
+  EXPECT_LT(w[13], 0.7f);
+  EXPECT_LT(w[14], 0.2f);
+  EXPECT_FLOAT_EQ(w[25], 0.0f);           // ...and gone during the vowel
+  EXPECT_FLOAT_EQ(w[0], 0.0f);
+  EXPECT_LT(w[41], w[40]);
+}
+
+TEST(LipClosure, ClosesTheLipsOverAnOpenJaw) {
+  const std::vector<std::string> names = {"jawOpen", "mouthClose", "mouthLowerDown", "mouthSmile_L", "mouthPress"};
+  // Three rows of [identity 1 | expression 5]: closed fully, half, and left alone.
+  const std::vector<float> row = {7, 0.5f, 0.1f, 0.4f, 0.3f, 0.0f};
+  std::vector<float> c;
+  for (int i = 0; i < 3; ++i) c.insert(c.end(), row.begin(), row.end());
+  ASSERT_TRUE(applyLipClosures({1.0f, 0.5f, 0.0f}, names, c.data(), 6, 1));
+  EXPECT_FLOAT_EQ(c[0], 7);     // identity untouched
+  EXPECT_FLOAT_EQ(c[1], 0.0f);  // the jaw closes
+  EXPECT_FLOAT_EQ(c[2], 0.0f);  // nothing left for mouthClose to shut
+  EXPECT_FLOAT_EQ(c[3], 0.0f);  // the lower lip no longer drops
+  EXPECT_FLOAT_EQ(c[4], 0.3f);  // a smile is not the closure's business
+  EXPECT_FLOAT_EQ(c[5], 0.5f);  // the lips press
+  EXPECT_FLOAT_EQ(c[7], 0.25f);  // half a closure: half the jaw
+  EXPECT_FLOAT_EQ(c[11], 0.25f);
+  for (int k = 12; k < 18; ++k) EXPECT_FLOAT_EQ(c[size_t(k)], row[size_t(k - 12)]);
+  // A head without mouthClose: nothing to close the lips with, nothing changed.
+  std::vector<float> d = {0.5f, 0.4f};
+  EXPECT_FALSE(applyLipClosures({1.0f}, {"jawOpen", "mouthLowerDown"}, d.data(), 2, 0));
+  EXPECT_FLOAT_EQ(d[0], 0.5f);
 }
 
 }  // namespace

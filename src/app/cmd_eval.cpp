@@ -85,10 +85,11 @@ void addVideoEval(CLI::App& eval) {
       "mouth best follows the speech energy, the correlation there and at 0, a SyncNet-style\n"
       "confidence (best minus median over offsets), the head's yaw/pitch/roll std (a rigid fit to\n"
       "the built-in head's landmarks), and how many of the /p/ /b/ /m/ PocketSphinx hears close the\n"
-      "lips. One row per video, Markdown; --out also writes video.md and video.csv. The landmark\n"
+      "lips. One row per video, Markdown; --out also writes video.md, video.csv and, per video,\n"
+      "frames-NAME.csv (each frame's face, mouth, energy, head angles and phone). The landmark\n"
       "model: $POSETALK_DLIB_LANDMARKS, else /usr/share/dlib/shape_predictor_68_face_landmarks.dat.");
   cmd->add_option("videos", o->videos, "The videos (MP4 or anything FFmpeg reads, with sound)")->required();
-  cmd->add_option("--out", o->out, "A folder for video.md and video.csv");
+  cmd->add_option("--out", o->out, "A folder for video.md, video.csv and frames-NAME.csv per video");
   cmd->add_flag("!--no-phones", o->phones, "Skip PocketSphinx (no lip-closure column)");
   cmd->add_option("--fov", o->fov, "The video camera's vertical field of view in degrees, for the head pose (default: posetalk's camera)")
       ->check(CLI::Range(5.0, 150.0))
@@ -125,6 +126,10 @@ void addVideoEval(CLI::App& eval) {
       makeFolders(o->out, "--out");
       writeFileAtomically((std::filesystem::path(o->out) / "video.md").string(), md);
       writeFileAtomically((std::filesystem::path(o->out) / "video.csv").string(), videoEvalCsv(rows));
+      for (const VideoEval& v : rows) {  // a video's frames beside its row: a.mp4 -> frames-a.csv
+        const std::string name = "frames-" + std::filesystem::path(v.path).stem().string() + ".csv";
+        writeFileAtomically((std::filesystem::path(o->out) / name).string(), videoFramesCsv(v));
+      }
     }
   });
 }

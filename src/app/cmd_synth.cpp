@@ -32,12 +32,19 @@ void addSpeechOptions(CLI::App& cmd, std::string& audio, std::string& text, cons
       ->check([](const std::string& t) { return t.find_first_not_of(" \t\n") == std::string::npos ? std::string("is empty") : std::string(); });
 }
 
+void addLipClosureFlag(CLI::App& cmd, bool& off) {
+  cmd.add_flag("--no-lip-closures", off,
+               "Leave PGFace's mouth as it is: no closing of the lips at the /p b m/ that PocketSphinx\n"
+               "hears (src/motion/lip_closure.h)");
+}
+
 void addSynthCommand(CLI::App& app) {
   struct Options {
     std::string audio, text, output;
     std::string speaker = kDefaultSpeaker, poseModel = "posegan", faceModel = "pgface", data, vid2vid;
     HeadVideoOptions video;
     int width = 0, height = 0;
+    bool noLipClosures = false;
     EncodingOptions encoding;
   };
   auto o = std::make_shared<Options>();
@@ -66,6 +73,7 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--vid2vid", o->vid2vid,
                   "Refine every rendered frame with this image-to-image generator (train vid2vid, or a\n"
                   "TorchScript module: forward(render_t, render_prev, generated_prev), [1,3,H,W] in [-1,1])");
+  addLipClosureFlag(*cmd, o->noLipClosures);
   addSceneOptions(*cmd, o->video);
   cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
@@ -86,12 +94,15 @@ void addSynthCommand(CLI::App& app) {
     std::unique_ptr<TemporarySpeechFile> speech;
     const std::string audioPath = audioOrSpeech(o->audio, o->text, speech);
     const FrameRate fps = parseFrameRate(o->encoding.fps);
+    // The models listen to the sound the video will carry (see TemporarySoundTrack).
+    const TemporarySoundTrack soundTrack(audioPath, o->encoding);
     LearnedMotionOptions learned;
-    learned.audio = audioPath;
+    learned.audio = soundTrack.path();
     learned.speaker = o->speaker;
     learned.fps = fps.value();
     learned.threads = globalOptions().threads;
     learned.seed = globalOptions().seed;
+    learned.lipClosures = !o->noLipClosures;
     const std::string& pm = o->poseModel;
     if (pm == "mean" || pm == "random" || pm == "nn") learned.poseBaseline = pm;
     if (!o->data.empty() && pm != "random" && pm != "nn") fail("--data: only for --pose-model random or nn");

@@ -16,6 +16,8 @@
 #include "src/core/progress.h"
 #include "src/data/pose_csv.h"
 #include "src/core/npy.h"
+#include "src/face/model_file.h"
+#include "src/motion/lip_closure.h"
 #include "src/motion/pgface.h"
 #include "src/motion/posegan.h"
 
@@ -288,6 +290,7 @@ void addFinetuneCommand(CLI::App& app) {
 void addPredictCommand(CLI::App& app) {
   struct Options {
     std::string audio, text, model = "posegan", faceModel = "pgface", speaker = kDefaultSpeaker, output;
+    bool noLipClosures = false;
   };
   auto o = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -309,6 +312,7 @@ void addPredictCommand(CLI::App& app) {
   cmd->add_option("--speaker", o->speaker, "Whose motion: a speaker the pose model knows (shipped: ada, boris, chen, dana, emil)")
       ->capture_default_str();
   cmd->add_option("-o,--output", o->output, "The folder to write (made if missing)")->required();
+  addLipClosureFlag(*cmd, o->noLipClosures);
   cmd->callback([o] {
     applyGlobalOptions();
     namespace fs = std::filesystem;
@@ -328,7 +332,9 @@ void addPredictCommand(CLI::App& app) {
     }
     std::unique_ptr<TemporarySpeechFile> speech;
     const std::string audioPath = audioOrSpeech(o->audio, o->text, speech);
-    const NpyArray features = featuresOfType(info.featureType, audioPath, info.fpsNum, info.fpsDen, globalOptions().threads);
+    std::vector<PhoneSegment> phones;
+    const NpyArray features =
+        featuresOfType(info.featureType, audioPath, info.fpsNum, info.fpsDen, globalOptions().threads, &phones);
     const std::vector<HeadPose> poses = generator.generate(features, o->speaker, nullptr, globalOptions().seed);
     // One take: poses.csv and coeffs.npy replace the earlier take's together,
     // and an earlier coeffs.npy goes when this take has none.
@@ -337,7 +343,13 @@ void addPredictCommand(CLI::App& app) {
     std::vector<std::pair<std::string, std::string>> files;
     std::vector<std::string> stale;
     if (face) {
-      const NpyArray coefficients = face->generate(features, poses, o->speaker);
+      NpyArray coefficients = face->generate(features, poses, o->speaker);
+      if (!o->noLipClosures && !phones.empty()) {  // as synth's, at the models' rate
+        const MorphableModel head = loadModelNamed(face->info().morphableModel);
+        applyLipClosures(bilabialClosureWeights(phones, double(info.fpsNum) / info.fpsDen, coefficients.rows()),
+                         head.expressionNames, coefficients.data.data(), coefficients.cols(),
+                         size_t(head.identityCount()));
+      }
       files.emplace_back(coeffsPath, npyBytes(coefficients.data.data(), coefficients.shape));
     } else {
       stale.push_back(coeffsPath);

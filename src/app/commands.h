@@ -23,6 +23,8 @@ GlobalOptions& globalOptions();
 // --audio FILE or --text TEXT (exclusive; an empty text is refused), as
 // synth and predict take their speech.
 void addSpeechOptions(CLI::App& cmd, std::string& audio, std::string& text, const std::string& audioHelp);
+// --no-lip-closures, as synth and predict take it (src/motion/lip_closure.h).
+void addLipClosureFlag(CLI::App& cmd, bool& off);
 
 void addMuxCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);

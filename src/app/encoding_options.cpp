@@ -1,9 +1,15 @@
 #include "src/app/encoding_options.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <vector>
+
+#include <unistd.h>
 
 #include "src/app/commands.h"
 #include "src/audio/audio_decoder.h"
+#include "src/core/error.h"
 #include "src/core/progress.h"
 #include "src/video/av_sync.h"
 
@@ -51,7 +57,7 @@ MuxResult runMux(const MuxJob& job) {
   const double estimate = audio.info().durationSeconds;
   ProgressBar progress(job.progressLabel,
                        estimate > 0 ? int64_t(std::ceil(estimate * settings.fps.value())) : 0,
-                       "frames", true);
+                       "frames", !job.progressLabel.empty());
   SyncedWriteStats stats = writeSynchronized(
       writer, [&](float* buf, size_t n) { return audio.read(buf, n); }, job.frameAt,
       [&](int64_t done) { progress.update(done); });
@@ -64,5 +70,30 @@ MuxResult runMux(const MuxJob& job) {
   result.videoSeconds = double(stats.frames) / settings.fps.value();
   return result;
 }
+
+TemporarySoundTrack::TemporarySoundTrack(const std::string& audioPath, const EncodingOptions& encoding) {
+  const std::string dir = std::filesystem::temp_directory_path().string();
+  std::string tmpl = dir + "/posetalk-soundtrack-XXXXXX.mp4";
+  const int fd = mkstemps(tmpl.data(), 4);
+  if (fd < 0) fail("cannot create a temporary file in {}", dir);
+  close(fd);
+  path_ = tmpl;
+  MuxJob job;
+  job.audioPath = audioPath;
+  job.outputPath = path_;
+  job.width = job.height = 16;
+  job.encoding = encoding;
+  job.encoding.preset = "ultrafast";  // the picture is thrown away; the AAC does not depend on it
+  const std::vector<uint8_t> black(16 * 16 * 3, 0);
+  job.frameAt = [&](int64_t) { return black.data(); };
+  try {
+    runMux(job);
+  } catch (...) {
+    unlink(path_.c_str());
+    throw;
+  }
+}
+
+TemporarySoundTrack::~TemporarySoundTrack() { unlink(path_.c_str()); }
 
 }  // namespace posetalk

@@ -29,7 +29,7 @@ struct MuxJob {
   std::string outputPath;
   int width = 0, height = 0;
   EncodingOptions encoding;
-  std::string progressLabel;
+  std::string progressLabel;  // empty: no progress bar
   // Frame i as width*height*3 RGB bytes; `audio` is the sound of the frame's
   // last 1/fps seconds and before (for frames drawn from the audio).
   std::function<const uint8_t*(int64_t i)> frameAt;
@@ -43,5 +43,24 @@ struct MuxResult {
 // Opens the audio (failing early on bad input), the output (failing early on
 // an unwritable folder), writes everything and renames the MP4 into place.
 MuxResult runMux(const MuxJob& job);
+
+// The sound track runMux writes for `audioPath` with `encoding` (the same
+// AAC, bit for bit), alone in a temporary MP4 with a 16x16 picture, removed
+// when this goes. synth's models listen to it rather than to the input:
+// PocketSphinx's phones, and so where the lips close, are then those of the
+// sound the video carries, which anyone checking the video hears
+// (allphone decoding changes at about one bilabial in six between a WAV
+// and its AAC, most at 8 kHz).
+class TemporarySoundTrack {
+ public:
+  TemporarySoundTrack(const std::string& audioPath, const EncodingOptions& encoding);
+  ~TemporarySoundTrack();
+  TemporarySoundTrack(const TemporarySoundTrack&) = delete;
+  TemporarySoundTrack& operator=(const TemporarySoundTrack&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
 
 }  // namespace posetalk

@@ -96,19 +96,31 @@ std::vector<std::string> featureNamesOfType(const std::string& type) {
   return names;
 }
 
+namespace {
+// The recognizer's phones, also handed to the caller who asked for them.
+std::vector<PhoneSegment> finishInto(PhoneRecognizer& recognizer, std::vector<PhoneSegment>* out) {
+  std::vector<PhoneSegment> phones = recognizer.finish();
+  if (out) *out = phones;
+  return phones;
+}
+}  // namespace
+
 NpyArray featuresOfType(const std::string& type, const std::vector<float>& samples16k, int fpsNum, int fpsDen,
-                        int threads) {
+                        int threads, std::vector<PhoneSegment>* phones) {
   featureDimsOfType(type);
+  if (phones) phones->clear();
   if (type == kSpeech29FeatureType) return speechFeatures(samples16k, fpsNum, fpsDen);
   // The decoders work on the phones while this thread computes the prosody.
   PhoneRecognizer recognizer(threads);
   recognizer.push(samples16k.data(), samples16k.size());
   const NpyArray speech = speechFeatures(samples16k, fpsNum, fpsDen);
-  return phoneticFeatures(recognizer.finish(), speech, double(fpsNum) / fpsDen);
+  return phoneticFeatures(finishInto(recognizer, phones), speech, double(fpsNum) / fpsDen);
 }
 
-NpyArray featuresOfType(const std::string& type, const std::string& audioPath, int fpsNum, int fpsDen, int threads) {
+NpyArray featuresOfType(const std::string& type, const std::string& audioPath, int fpsNum, int fpsDen, int threads,
+                        std::vector<PhoneSegment>* phones) {
   featureDimsOfType(type);
+  if (phones) phones->clear();
   if (type == kSpeech29FeatureType) return speechFeatures(audioPath, fpsNum, fpsDen);
   // One pass over the file feeds both the speech features and the phones.
   AudioDecoder audio(audioPath, {16000, 1});
@@ -128,7 +140,7 @@ NpyArray featuresOfType(const std::string& type, const std::string& audioPath, i
   extractor.finish();
   drain();
   speech.shape = {speech.data.size() / kSpeechFeatureDims, size_t(kSpeechFeatureDims)};
-  return phoneticFeatures(recognizer.finish(), speech, double(fpsNum) / fpsDen);
+  return phoneticFeatures(finishInto(recognizer, phones), speech, double(fpsNum) / fpsDen);
 }
 
 }  // namespace posetalk

@@ -37,10 +37,11 @@ NpyArray phoneticFeatures(const std::vector<PhoneSegment>& phones, const NpyArra
 // The features of `type` (either type above) for 16 kHz mono samples in
 // memory, or for any audio file FFmpeg reads (streamed; memory bounded).
 // An unknown type is an Error naming it. `threads` <= 0: all cores.
+// `phones`, if given, receives the recognizer's phones (none for speech29).
 NpyArray featuresOfType(const std::string& type, const std::vector<float>& samples16k, int fpsNum, int fpsDen,
-                        int threads = 0);
+                        int threads = 0, std::vector<PhoneSegment>* phones = nullptr);
 NpyArray featuresOfType(const std::string& type, const std::string& audioPath, int fpsNum, int fpsDen,
-                        int threads = 0);
+                        int threads = 0, std::vector<PhoneSegment>* phones = nullptr);
 int featureDimsOfType(const std::string& type);
 std::vector<std::string> featureNamesOfType(const std::string& type);
 

@@ -554,15 +554,22 @@ AvSync avSync(const std::vector<float>& mouth, const std::vector<float>& energyD
   return s;
 }
 
-BilabialClosure bilabialClosure(const std::vector<VideoFrameMeasure>& frames, double fps,
-                                const std::vector<PhoneSegment>& phones) {
-  BilabialClosure r;
+namespace {
+// The top of the lowest fifth of the clip's mouth openings; NaN without a face.
+float closedBelow(const std::vector<VideoFrameMeasure>& frames) {
   float lo = std::numeric_limits<float>::infinity(), hi = -lo;
   for (const VideoFrameMeasure& f : frames) {
     if (f.hasLandmarks) lo = std::min(lo, f.mouth), hi = std::max(hi, f.mouth);
   }
-  if (!(hi >= lo)) return r;
-  const float closedBelow = lo + 0.2f * (hi - lo);
+  return hi >= lo ? lo + 0.2f * (hi - lo) : std::numeric_limits<float>::quiet_NaN();
+}
+}  // namespace
+
+BilabialClosure bilabialClosure(const std::vector<VideoFrameMeasure>& frames, double fps,
+                                const std::vector<PhoneSegment>& phones) {
+  BilabialClosure r;
+  const float closedBelow = posetalk::closedBelow(frames);
+  if (std::isnan(closedBelow)) return r;
   const int p = phoneIndex("P"), b = phoneIndex("B"), m = phoneIndex("M");
   const long n = long(frames.size());
   for (const PhoneSegment& s : phones) {
@@ -696,7 +703,8 @@ VideoEval evaluateVideo(const std::string& path, const FaceLandmarker& landmarke
 
   if (options.bilabials) {
     r.hasBilabials = true;
-    r.bilabials = bilabialClosure(r.perFrame, r.fps, recognizePhones(samples, options.threads));
+    r.phones = recognizePhones(samples, options.threads);
+    r.bilabials = bilabialClosure(r.perFrame, r.fps, r.phones);
   }
   r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
@@ -741,6 +749,21 @@ std::string videoEvalCsv(const std::vector<VideoEval>& rows) {
                        v.pitchStd, v.rollStd);
     csv += v.hasBilabials ? fmt::format("{},{},{:.6f}\n", v.bilabials.phones, v.bilabials.closed, v.bilabials.fraction())
                           : std::string(",,\n");
+  }
+  return csv;
+}
+
+std::string videoFramesCsv(const VideoEval& v) {
+  std::string csv = "frame,time,face,landmarks,mouth,energy_db,yaw_deg,pitch_deg,roll_deg,phone,closed_below\n";
+  const float below = closedBelow(v.perFrame);
+  size_t p = 0;
+  for (size_t i = 0; i < v.perFrame.size(); ++i) {
+    const VideoFrameMeasure& f = v.perFrame[i];
+    const double t = double(i) / v.fps;
+    while (p < v.phones.size() && v.phones[p].end <= t) ++p;
+    const char* phone = p < v.phones.size() && v.phones[p].start <= t ? kPhoneNames[v.phones[p].phone] : "";
+    csv += fmt::format("{},{:.4f},{},{},{:.5f},{:.2f},{:.3f},{:.3f},{:.3f},{},{:.5f}\n", i, t, int(f.detected),
+                       int(f.hasLandmarks), f.mouth, f.energyDb, f.yaw, f.pitch, f.roll, phone, below);
   }
   return csv;
 }

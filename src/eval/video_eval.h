@@ -177,6 +177,7 @@ struct VideoEval {
   BilabialClosure bilabials;
   double seconds = 0;  // wall time of the whole measure
   std::vector<VideoFrameMeasure> perFrame;
+  std::vector<PhoneSegment> phones;  // PocketSphinx's, when it ran
 };
 
 // Measures one video. Throws Error naming the file if it is missing, not a
@@ -187,5 +188,9 @@ VideoEval evaluateVideo(const std::string& path, const FaceLandmarker& landmarke
 // One row per video.
 std::string videoEvalMarkdown(const std::vector<VideoEval>& rows);
 std::string videoEvalCsv(const std::vector<VideoEval>& rows);
+// One row per frame of one video: time, face, mouth opening, energy, head
+// angles, and the phone PocketSphinx hears there (bilabials marked with
+// whether the lips closed), for plotting a clip or finding its misses.
+std::string videoFramesCsv(const VideoEval& video);
 
 }  // namespace posetalk

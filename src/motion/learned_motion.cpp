@@ -8,6 +8,7 @@
 #include "src/audio/speech_features.h"
 #include "src/core/error.h"
 #include "src/core/random.h"
+#include "src/motion/lip_closure.h"
 #include "src/motion/pose_baselines.h"
 #include "src/motion/pgface.h"
 #include "src/motion/posegan.h"
@@ -43,7 +44,8 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
     fail("pose baseline {}: expected mean, random or nn", o.poseBaseline);
   }
   const double modelFps = double(fpsNum) / fpsDen;
-  const NpyArray features = featuresOfType(featureType, o.audio, fpsNum, fpsDen, o.threads);
+  std::vector<PhoneSegment> phones;
+  const NpyArray features = featuresOfType(featureType, o.audio, fpsNum, fpsDen, o.threads, &phones);
   auto sameRate = [&](int num, int den, const std::string& what) {
     if (int64_t(num) * fpsDen != int64_t(fpsNum) * den) {
       fail("{}: made for {:.3f} fps, {} for {:.3f}", what, double(num) / den, rateOf, modelFps);
@@ -100,6 +102,12 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
   expression_.shape = {c.rows(), ne};
   for (size_t i = 0; i < c.rows(); ++i) {
     expression_.data.insert(expression_.data.end(), c.data.begin() + long(i * k + ni), c.data.begin() + long((i + 1) * k));
+  }
+  // On the video's frames, after the resampling that would smear a closure
+  // one frame long.
+  if (face && o.lipClosures && !phones.empty()) {
+    applyLipClosures(bilabialClosureWeights(phones, o.fps, expression_.rows()), model.expressionNames,
+                     expression_.data.data(), ne, 0);
   }
 }
 
