@@ -213,6 +213,29 @@ TEST(VideoEval, SynthVideoIsInSync) {
   EXPECT_EQ(v.perFrame.size(), size_t(v.frames));
 }
 
+// Recorded human speech (Asterisk's prompts; scripts/install-deps.sh): synth
+// closes the lips at the /p b m/ PocketSphinx hears in the video's own sound
+// ("The mailbox of the person you are calling is full"), and without its
+// lip-closure constraint (src/motion/lip_closure.h) far fewer of them.
+TEST(VideoEval, SynthClosesTheLipsAtTheBilabialsOfHumanSpeech) {
+  const std::string speech = "/usr/share/asterisk/sounds/en_US_f_Allison/vm-mailboxfull.g722";
+  ASSERT_TRUE(fs::exists(speech)) << speech << " is missing: run scripts/install-deps.sh";
+  VideoEvalOptions withPhones = noPhones();
+  withPhones.bilabials = true;
+  auto closed = [&](const std::string& name, const std::string& options) {
+    const std::string out = scratch() / name;
+    const test::CommandResult r = test::posetalk("-q synth --audio " + quote(speech) +
+                                                 " --width 256 --height 256 -o " + quote(out) + options);
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    return evaluateVideo(out, landmarker(), withPhones).bilabials;
+  };
+  const BilabialClosure with = closed("closures.mp4", "");
+  const BilabialClosure without = closed("no-closures.mp4", " --no-lip-closures");
+  ASSERT_GE(with.phones, 4);
+  EXPECT_GE(with.fraction(), 0.75) << with.closed << " of " << with.phones;
+  EXPECT_LT(without.fraction(), with.fraction()) << without.closed << " of " << without.phones;
+}
+
 TEST(VideoEval, DelayingTheFramesMovesTheOffset) {
   const std::string delayed = scratch() / "delayed.mp4";
   rewriteVideo(synthVideo(), delayed, [](int64_t i, const std::vector<std::vector<uint8_t>>& f) {
@@ -291,6 +314,12 @@ TEST(VideoEvalCli, WritesOneRowPerVideo) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3) << csv;
   EXPECT_EQ(csv.rfind("video,frames,fps,face_fraction", 0), 0u) << csv;
   EXPECT_TRUE(fs::exists(out / "video.md"));
+  // Each video's frames, the second of the same name numbered.
+  for (const char* name : {"frames-synth.csv", "frames-synth-2.csv"}) {
+    const std::string frames = test::readFile(out / name);
+    EXPECT_EQ(frames.rfind("frame,time,face,landmarks,mouth,energy_db,", 0), 0u) << name;
+    EXPECT_EQ(std::count(frames.begin(), frames.end(), '\n'), long(synthEval().frames) + 1) << name;
+  }
 }
 
 struct BadVideo {

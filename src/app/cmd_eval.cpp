@@ -3,6 +3,7 @@
 // (lip sync and head motion measured on any MP4, src/eval/video_eval.h).
 #include <cstdio>
 #include <filesystem>
+#include <map>
 
 #include "src/app/commands.h"
 #include "src/app/defaults.h"
@@ -126,8 +127,13 @@ void addVideoEval(CLI::App& eval) {
       makeFolders(o->out, "--out");
       writeFileAtomically((std::filesystem::path(o->out) / "video.md").string(), md);
       writeFileAtomically((std::filesystem::path(o->out) / "video.csv").string(), videoEvalCsv(rows));
-      for (const VideoEval& v : rows) {  // a video's frames beside its row: a.mp4 -> frames-a.csv
-        const std::string name = "frames-" + std::filesystem::path(v.path).stem().string() + ".csv";
+      // A video's frames beside its row: a.mp4 -> frames-a.csv (frames-a-2.csv
+      // for a second a.mp4 from another folder).
+      std::map<std::string, int> seen;
+      for (const VideoEval& v : rows) {
+        const std::string stem = std::filesystem::path(v.path).stem().string();
+        const int n = ++seen[stem];
+        const std::string name = "frames-" + stem + (n > 1 ? "-" + std::to_string(n) : "") + ".csv";
         writeFileAtomically((std::filesystem::path(o->out) / name).string(), videoFramesCsv(v));
       }
     }
