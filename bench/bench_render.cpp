@@ -1,16 +1,22 @@
 // Renderer throughput on the built-in head deforming every frame (the jaw
 // opening and closing, as in speech), at 512x512 with the default scene's
-// shadowed key light: frames/s at 1 and 4 samples per pixel, and the
+// shadowed key light: frames/s at 1 and 4 samples per pixel (uniform) and
+// with adaptive anti-aliasing, each with its PSNR against a 256-sample
+// render of the same frames, and the
 // renderer's rays/s beside Embree's raw rtcIntersect1 throughput on the same
 // mesh in the same run (printed as a ratio). Also the morphable model's
 // vertices-from-coefficients time.
 //
-//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0]
+//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]]
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "bench/bench_common.h"
 #include "renderer/renderer.h"
@@ -25,11 +31,15 @@ using bench::secondsSince;
 
 int main(int argc, char** argv) {
   int frames = 60, size = 512, threads = 0;
+  std::vector<double> contrasts;  // more adaptive settings at --spp (4)
+  int extraSpp = 4;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--frames") frames = std::atoi(argv[i + 1]);
     else if (a == "--size") size = std::atoi(argv[i + 1]);
     else if (a == "--threads") threads = std::atoi(argv[i + 1]);
+    else if (a == "--contrast") contrasts.push_back(std::atof(argv[i + 1]));
+    else if (a == "--spp") extraSpp = std::atoi(argv[i + 1]);
     else {
       std::fprintf(stderr, "bench_render: unknown option %s\n", argv[i]);
       return 2;
@@ -66,11 +76,62 @@ int main(int argc, char** argv) {
 
   std::printf("renderer: %dx%d, built-in head (%d triangles) deforming every frame, default scene lights\n", size, size,
               model.triangleCount());
-  double raw = 0;
-  for (int spp : {1, 4}) {
+  // Frame f's motion: the jaw opening and closing, the head turning.
+  auto motion = [&](int f, HeadPose& pose) {
+    ex[jaw] = 0.3f + 0.3f * std::sin(0.5f * float(f));
+    pose.yaw = 0.2f * std::sin(0.1f * float(f));
+    model.evaluateExpression(neutral.data(), ex.data(), vertices.data());  // as synth does
+  };
+  // Quality: PSNR of a few frames against a 256-sample uniform render of
+  // the same frames, on sRGB-encoded values in [0, 1] (what the video shows).
+  const std::vector<int> qualityFrames = {0, 7, 13};
+  auto srgb = [](const Framebuffer& fb) {
+    std::vector<float> v(fb.rgb.size());
+    for (size_t i = 0; i < v.size(); ++i) {
+      const float c = std::clamp(fb.rgb[i], 0.0f, 1.0f);
+      v[i] = c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1 / 2.4f) - 0.055f;
+    }
+    return v;
+  };
+  auto sceneWith = [&](int spp, double contrast) {
     Scene scene = loadScene("", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size),
-                                 "samples=" + std::to_string(spp)});
+                                 "samples=" + std::to_string(spp), "adaptive_contrast=" + std::to_string(contrast)});
     scene.render.threads = threads;
+    return scene;
+  };
+  auto renderFrames = [&](const Scene& scene, const std::vector<int>& which) {
+    Renderer renderer(scene.render, renderMeshFor(model));
+    std::vector<std::vector<float>> out;
+    for (int f : which) {
+      HeadPose pose;
+      pose.tz = scene.headDistance;
+      motion(f, pose);
+      renderer.setHead(vertices.data(), poseToTransform(pose));
+      Framebuffer fb;
+      renderer.render(uint32_t(f), fb);
+      out.push_back(srgb(fb));
+    }
+    return out;
+  };
+  const auto reference = renderFrames(sceneWith(256, 0), qualityFrames);
+  auto psnr = [&](const std::vector<std::vector<float>>& images) {
+    double se = 0, n = 0;
+    for (size_t k = 0; k < images.size(); ++k) {
+      for (size_t i = 0; i < images[k].size(); ++i) se += double(images[k][i] - reference[k][i]) * (images[k][i] - reference[k][i]), ++n;
+    }
+    return 10 * std::log10(n / se);
+  };
+
+  struct Setting {
+    int spp;
+    double contrast;  // adaptive_contrast; 0: uniform
+  };
+  const double contrastDefault = loadScene("", {}).render.adaptiveContrast;
+  std::vector<Setting> settings = {{1, 0}, {4, 0}, {4, contrastDefault}, {8, contrastDefault}};
+  for (double c : contrasts) settings.push_back({extraSpp, c});
+  double raw = 0, uniform4 = 0;
+  for (const Setting& setting : settings) {
+    const Scene scene = sceneWith(setting.spp, setting.contrast);
     Renderer renderer(scene.render, renderMeshFor(model));
     HeadPose pose;
     pose.tz = scene.headDistance;
@@ -79,9 +140,7 @@ int main(int argc, char** argv) {
     double renderTime = 0;
     const auto t0 = std::chrono::steady_clock::now();
     for (int f = 0; f < frames; ++f) {
-      ex[jaw] = 0.3f + 0.3f * std::sin(0.5f * float(f));
-      pose.yaw = 0.2f * std::sin(0.1f * float(f));
-      model.evaluateExpression(neutral.data(), ex.data(), vertices.data());  // as synth does
+      motion(f, pose);
       renderer.setHead(vertices.data(), poseToTransform(pose));
       const auto r0 = std::chrono::steady_clock::now();
       renderer.render(uint32_t(f), fb);
@@ -89,10 +148,17 @@ int main(int argc, char** argv) {
       rays += renderer.lastRayCount();
     }
     const double total = secondsSince(t0);
-    if (spp == 1) raw = renderer.rawIntersectRaysPerSecond(20);
-    std::printf("  %d spp: %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms), %.1f Mrays/s\n", spp,
-                frames / total, 1000 * total / frames, 1000 * renderTime / frames, rays / renderTime / 1e6);
-    if (spp == 1) {
+    const double quality = psnr(renderFrames(scene, qualityFrames));
+    if (setting.spp == 1) raw = renderer.rawIntersectRaysPerSecond(20);
+    if (setting.spp == 4 && setting.contrast == 0) uniform4 = frames / total;
+    const std::string name = setting.contrast > 0 ? fmt::format("{} spp adaptive ({:.3g})", setting.spp, setting.contrast)
+                                                  : fmt::format("{} spp uniform", setting.spp);
+    std::printf("  %-24s %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms), %.1f Mrays/s, "
+                "PSNR %.2f dB against 256 spp%s\n",
+                name.c_str(), frames / total, 1000 * total / frames, 1000 * renderTime / frames, rays / renderTime / 1e6,
+                quality,
+                setting.contrast > 0 && uniform4 > 0 ? fmt::format(", {:.2f}x the frames/s of 4 spp uniform", frames / total / uniform4).c_str() : "");
+    if (setting.spp == 1) {
       std::printf("  raw Embree rtcIntersect1, primary rays, same mesh: %.1f Mrays/s\n", raw / 1e6);
       std::printf("  ratio renderer/raw (rays/s, shading included): %.2f\n", rays / renderTime / raw);
     }

@@ -227,22 +227,63 @@ struct Renderer::Impl {
     tileRays += n;
   }
 
+  // Which pixels of a one-sample image need all the samples: those on the
+  // silhouette (coverage differs from a neighbour's) and those whose 3x3
+  // neighbourhood spans more than adaptiveContrast in display-referred
+  // luminance (sqrt of linear, near sRGB's curve), where edges, texture
+  // detail and shadow boundaries alias. The mask depends on the whole
+  // first-pass image, so it is made between the passes, never per tile.
+  std::vector<uint8_t> refine;
+  std::vector<float> display;
+  void refineMask(const Framebuffer& fb) {
+    const int W = s.camera.width, H = s.camera.height;
+    const size_t N = size_t(W) * size_t(H);
+    display.resize(N);
+    refine.assign(N, 0);
+    for (size_t p = 0; p < N; ++p) {
+      const float l = 0.2126f * fb.rgb[3 * p] + 0.7152f * fb.rgb[3 * p + 1] + 0.0722f * fb.rgb[3 * p + 2];
+      display[p] = std::sqrt(std::max(0.0f, l));
+    }
+    const float threshold = s.adaptiveContrast;
+    arena->execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+        for (int y = r.begin(); y < r.end(); ++y) {
+          for (int x = 0; x < W; ++x) {
+            const size_t p = size_t(y) * size_t(W) + size_t(x);
+            float lo = display[p], hi = lo;
+            bool edge = false;
+            for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1) && !edge; ++yy) {
+              for (int xx = std::max(0, x - 1); xx <= std::min(W - 1, x + 1); ++xx) {
+                const size_t q = size_t(yy) * size_t(W) + size_t(xx);
+                lo = std::min(lo, display[q]), hi = std::max(hi, display[q]);
+                if (fb.alpha[q] != fb.alpha[p]) edge = true;
+              }
+            }
+            refine[p] = edge || hi - lo > threshold;
+          }
+        }
+      });
+    });
+  }
+
   // Shades one tile as a wavefront: for each sample, all camera rays of the
   // tile in packets of kPacket, then each light's shadow rays and the AO rays of
   // every hit in packets, then the sums. Each pixel's result depends only on
   // its own samples, so tiles can run in any order on any thread.
-  void renderTile(int tile, uint32_t frame, Framebuffer& fb, uint32_t aovs) {
+  // `spp` samples for each pixel of the tile, or only for those `only` (a
+  // mask over the whole frame) marks; their results replace what fb held.
+  void renderTile(int tile, uint32_t frame, Framebuffer& fb, uint32_t aovs, uint32_t spp, const uint8_t* only,
+                  bool centre = false) {
     static thread_local FlushDenormals ftz;
     (void)ftz;
     const PinholeCamera& cam = s.camera;
     const int tilesX = (cam.width + kTile - 1) / kTile;
     const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
     const int x1 = std::min(x0 + kTile, cam.width), y1 = std::min(y0 + kTile, cam.height);
-    const int w = x1 - x0, n = w * (y1 - y0);
+    const int w = x1 - x0;
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    const uint32_t spp = uint32_t(std::max(1, s.samplesPerPixel));
     tileRays = 0;
 
     // Per-thread scratch, reused from tile to tile (no allocation per tile).
@@ -254,9 +295,17 @@ struct Renderer::Impl {
       std::vector<SampleKey> keys;
       std::vector<Surface> surf;
       std::vector<uint8_t> hit, blocked;
-      std::vector<int> list, facing, open;
+      std::vector<int> list, facing, open, pix;
     };
     static thread_local Scratch t;
+    // The pixels to shade (tile-local indices).
+    auto& pix = t.pix;
+    pix.clear();
+    for (int i = 0; i < w * (y1 - y0); ++i) {
+      if (!only || only[size_t(y0 + i / w) * size_t(cam.width) + size_t(x0 + i % w)]) pix.push_back(i);
+    }
+    const int n = int(pix.size());
+    if (n == 0) return;
     const size_t un = size_t(n);
     t.rgb.assign(un, Eigen::Vector3f::Zero());
     t.nrm.assign(un, Eigen::Vector3f::Zero());
@@ -289,10 +338,10 @@ struct Renderer::Impl {
 
     for (uint32_t si = 0; si < spp; ++si) {
       for (int i = 0; i < n; ++i) {
-        const int x = x0 + i % w, y = y0 + i / w;
+        const int x = x0 + pix[size_t(i)] % w, y = y0 + pix[size_t(i)] / w;
         keys[size_t(i)] = SampleKey{uint32_t(x), uint32_t(y), si, s.animatedSeed ? frame : 0u, s.seed};
-        float dx, dy;
-        pixelOffset(keys[size_t(i)], spp, dx, dy);
+        float dx = 0.5f, dy = 0.5f;  // the first pass of adaptive sampling: the pixel's centre
+        if (!centre) pixelOffset(keys[size_t(i)], spp, dx, dy);
         dirs[size_t(i)] = cam.direction(float(x) + dx, float(y) + dy).normalized();
       }
       for (int k = 0; k < n; k += int(kPacket)) {  // camera rays
@@ -392,7 +441,7 @@ struct Renderer::Impl {
       for (int i = 0; i < n; ++i) {
         const size_t u = size_t(i);
         if (!hit[u]) {
-          rgb[u] += backgroundAt(x0 + i % w, y0 + i / w);
+          rgb[u] += backgroundAt(x0 + pix[u] % w, y0 + pix[u] / w);
           continue;
         }
         rgb[u] += color[u];
@@ -405,7 +454,7 @@ struct Renderer::Impl {
     }
     for (int i = 0; i < n; ++i) {
       const size_t u = size_t(i);
-      const size_t p = size_t(y0 + i / w) * size_t(cam.width) + size_t(x0 + i % w);
+      const size_t p = size_t(y0 + pix[u] / w) * size_t(cam.width) + size_t(x0 + pix[u] % w);
       Eigen::Map<Eigen::Vector3f>(&fb.rgb[3 * p]) = rgb[u] / float(spp);
       fb.alpha[p] = float(hits[u]) / float(spp);
       if (hits[u] == 0) continue;
@@ -502,11 +551,24 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
   out.resize(cam.width, cam.height, aovs);
   const int tiles = ((cam.width + kTile - 1) / kTile) * ((cam.height + kTile - 1) / kTile);
   d.rays = 0;
-  d.arena->execute([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
-      for (int t = r.begin(); t < r.end(); ++t) d.renderTile(t, frame, out, aovs);
+  const uint32_t spp = uint32_t(std::max(1, d.s.samplesPerPixel));
+  const bool adaptive = d.s.adaptiveContrast > 0 && spp > 1;
+  auto pass = [&](uint32_t samples, const uint8_t* only, bool centre) {
+    d.arena->execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
+        for (int t = r.begin(); t < r.end(); ++t) d.renderTile(t, frame, out, aovs, samples, only, centre);
+      });
     });
-  });
+  };
+  if (!adaptive) {
+    pass(spp, nullptr, false);
+  } else {
+    // Adaptive anti-aliasing: one sample everywhere, then all `spp` (the
+    // same samples a uniform render takes) where that image has an edge.
+    pass(1, nullptr, true);
+    d.refineMask(out);
+    pass(spp, d.refine.data(), false);
+  }
   d.lastRays = d.rays.load();
 }
 

@@ -42,6 +42,12 @@ struct DirectionalLight {
 struct RenderSettings {
   PinholeCamera camera;
   int samplesPerPixel = 1;
+  // Adaptive anti-aliasing (> 0): a first pass of one sample per pixel, then
+  // samplesPerPixel only where that image has an edge: the silhouette, or a
+  // 3x3 neighbourhood spanning more than this in display-referred luminance
+  // (0..1). A pixel it refines is exactly the uniform render's. 0: every
+  // pixel gets samplesPerPixel.
+  float adaptiveContrast = 0;
   Eigen::Vector3f background{0.0f, 0.0f, 0.0f};  // linear
   // An optional background image (linear RGB, rows top first), stretched to
   // the frame; where it is set it replaces the background colour.

@@ -25,7 +25,8 @@ const char* kDefaultScene = R"json({
     "height": 512,
     "frame_height_mm": 390     , "//2": "height of the view at the head; or fov_deg, or focal_px"
   },
-  "samples": 4,                "//3": "samples per pixel (stratified)",
+  "samples": 9,                "//3": "samples per pixel (stratified 3x3) where the image has an edge",
+  "adaptive_contrast": 0.2,    "//3a": "edge: a 3x3 luminance span above this (display-referred) in a 1-sample pass, or the silhouette; 0: samples everywhere",
   "seed": 0,
   "animated_seed": true,       "//3b": "false: the same sample pattern every frame (no noise that moves)",
   "background": [0.06, 0.07, 0.09],
@@ -178,6 +179,7 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
     r.camera = PinholeCamera::fromFieldOfView(w, h, fov);
   }
   if (top.has("samples")) r.samplesPerPixel = top.integer("samples", 1, 4096);  // per pixel
+  if (top.has("adaptive_contrast")) r.adaptiveContrast = float(top.number("adaptive_contrast", 0, 1));
   if (top.has("seed")) r.seed = uint64_t(top.integer("seed", 0, 2147483647));
   if (top.has("animated_seed")) r.animatedSeed = top.boolean("animated_seed");
   // background: a linear RGB colour [r, g, b], or an image file (stretched to the frame).

@@ -181,6 +181,62 @@ TEST(Renderer, SameBytesForAnyThreadCount) {
   EXPECT_TRUE(first.rgb == zero.rgb) << "every frame takes frame 0's sample pattern";
 }
 
+// Adaptive anti-aliasing: the pixels it refines are the uniform render's,
+// bit for bit; the others keep their one sample; it needs far fewer rays for
+// an image about as close to a converged one, and is the same bytes for any
+// thread count.
+TEST(Renderer, AdaptiveSamplingRefinesTheEdgesOnly) {
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(96);
+  DirectionalLight key;
+  key.direction = Eigen::Vector3f(0.4f, 0.5f, 1).normalized();
+  key.angularRadiusDegrees = 3;
+  s.lights = {key};
+  s.background = Eigen::Vector3f(0.05f, 0.06f, 0.08f);
+  HeadPose p = at(700);
+  p.yaw = 0.3f;
+  auto render = [&](int spp, float contrast, int threads, uint64_t* rays = nullptr) {
+    RenderSettings t = s;
+    t.samplesPerPixel = spp, t.adaptiveContrast = contrast, t.threads = threads;
+    Renderer r(t, sphereMesh(24, 48, pos, 100), {});
+    r.setHead(pos.data(), poseToTransform(p));
+    Framebuffer fb;
+    r.render(3, fb);
+    if (rays) *rays = r.lastRayCount();
+    return fb;
+  };
+  uint64_t uniformRays = 0, adaptiveRays = 0;
+  const Framebuffer uniform = render(9, 0, 2, &uniformRays);
+  const Framebuffer adaptive = render(9, 0.2f, 2, &adaptiveRays);
+  const Framebuffer reference = render(256, 0, 2);
+  EXPECT_TRUE(adaptive.rgb == render(9, 0.2f, 1).rgb) << "thread count changed the image";
+  size_t same = 0, edge = 0, refinedEdge = 0;
+  const int w = 96;
+  for (int y = 1; y + 1 < w; ++y) {
+    for (int x = 1; x + 1 < w; ++x) {
+      const size_t q = size_t(y * w + x);
+      const bool equal = adaptive.rgb[3 * q] == uniform.rgb[3 * q] && adaptive.rgb[3 * q + 1] == uniform.rgb[3 * q + 1] &&
+                         adaptive.rgb[3 * q + 2] == uniform.rgb[3 * q + 2];
+      same += equal;
+      // The silhouette: partly covered in the uniform render.
+      if (uniform.alpha[q] > 0 && uniform.alpha[q] < 1) ++edge, refinedEdge += equal;
+    }
+  }
+  const size_t inner = size_t((w - 2) * (w - 2));
+  EXPECT_GT(edge, 20u);
+  EXPECT_EQ(refinedEdge, edge) << "every silhouette pixel gets all the samples";
+  EXPECT_LT(same, inner / 2) << "most of the sphere is smooth and needs one sample";
+  EXPECT_LT(double(adaptiveRays), 0.5 * double(uniformRays));
+  auto mse = [&](const Framebuffer& f) {
+    double e = 0;
+    for (size_t i = 0; i < f.rgb.size(); ++i) e += double(f.rgb[i] - reference.rgb[i]) * (f.rgb[i] - reference.rgb[i]);
+    return e / double(f.rgb.size());
+  };
+  const Framebuffer one = render(1, 0, 2);
+  EXPECT_LT(mse(adaptive), 0.5 * mse(one)) << "no better than one sample per pixel";
+  EXPECT_LT(mse(adaptive), 2.0 * mse(uniform));
+}
+
 TEST(ImageOutput, WritesPngAndLayeredExr) {
   test::ScratchDir dir;
   std::vector<float> pos;
@@ -245,7 +301,8 @@ TEST(Scene, BadFilesNameTheKeyAndWhatWasExpected) {
 TEST(Scene, DefaultsAndOverridesApply) {
   Scene def = loadScene("");
   EXPECT_EQ(def.render.camera.width, 512);
-  EXPECT_EQ(def.render.samplesPerPixel, 4);
+  EXPECT_EQ(def.render.samplesPerPixel, 9);
+  EXPECT_FLOAT_EQ(def.render.adaptiveContrast, 0.2f);
   EXPECT_EQ(def.model, "builtin");
   EXPECT_TRUE(def.render.animatedSeed);
   Scene s = loadScene("", {"camera.width=200", "samples=9", "lights.directional=[]", "backdrop.enabled=true",
