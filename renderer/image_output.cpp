@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <filesystem>
 
 #include "src/core/atomic_output.h"
@@ -12,10 +14,49 @@
 namespace posetalk {
 namespace {
 
-uint8_t encodeSrgb(float linear) {
+// The definition: sRGB's curve, rounded to 8 bits.
+uint8_t encodeSrgbExactly(float linear) {
   float v = linear > 0.0f ? linear : 0.0f;  // NaN -> 0
   v = v >= 1.0f ? 1.0f : (v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f);
   return uint8_t(std::lround(v * 255.0f));
+}
+
+// The same bytes without a powf per channel (a third of synth's time at one
+// sample per pixel went there): the curve is monotonic, so code k starts at
+// the smallest float that encodes to k, found once by bisection on the
+// floats' bit patterns; a value's code is then a bucket lookup and a step or
+// two along those thresholds.
+struct SrgbTable {
+  static constexpr int kBuckets = 4096;
+  float start[257];                 // start[k]: the smallest float encoding to >= k; start[256] = +inf
+  uint8_t bucketCode[kBuckets + 1];  // the code of bucket b's lower end, b / kBuckets
+  SrgbTable() {
+    auto bits = [](float f) { uint32_t u; std::memcpy(&u, &f, 4); return u; };
+    auto fromBits = [](uint32_t u) { float f; std::memcpy(&f, &u, 4); return f; };
+    start[0] = 0.0f;
+    for (int k = 1; k <= 255; ++k) {
+      uint32_t lo = 0, hi = bits(1.0f);  // encode(lo) < k <= encode(hi)
+      while (hi - lo > 1) {
+        const uint32_t mid = lo + (hi - lo) / 2;
+        (encodeSrgbExactly(fromBits(mid)) >= k ? hi : lo) = mid;
+      }
+      start[k] = fromBits(hi);
+    }
+    start[256] = std::numeric_limits<float>::infinity();
+    for (int b = 0; b <= kBuckets; ++b) bucketCode[b] = encodeSrgbExactly(float(b) / kBuckets);
+  }
+  uint8_t encode(float linear) const {
+    if (!(linear > 0.0f)) return 0;  // NaN too
+    if (linear >= 1.0f) return 255;
+    int k = bucketCode[int(linear * kBuckets)];
+    while (linear >= start[k + 1]) ++k;
+    return uint8_t(k);
+  }
+};
+
+uint8_t encodeSrgb(float linear) {
+  static const SrgbTable table;
+  return table.encode(linear);
 }
 
 std::string lowerExtension(const std::string& path) {

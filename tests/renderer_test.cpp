@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <limits>
 
 #include "renderer/image_output.h"
 #include "src/core/error.h"
@@ -235,6 +237,35 @@ TEST(Renderer, AdaptiveSamplingRefinesTheEdgesOnly) {
   const Framebuffer one = render(1, 0, 2);
   EXPECT_LT(mse(adaptive), 0.5 * mse(one)) << "no better than one sample per pixel";
   EXPECT_LT(mse(adaptive), 2.0 * mse(uniform));
+}
+
+// toSrgb8's table gives the bytes of sRGB's formula, for every kind of value.
+TEST(ImageOutput, SrgbTableMatchesTheFormula) {
+  auto formula = [](float linear) {
+    float v = linear > 0.0f ? linear : 0.0f;
+    v = v >= 1.0f ? 1.0f : (v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f);
+    return uint8_t(std::lround(v * 255.0f));
+  };
+  Framebuffer fb;
+  std::vector<float> values = {-1.0f, -0.0f, 0.0f, 1e-30f, 0.0031308f, 0.5f, 1.0f, 2.0f, 1e30f,
+                               std::numeric_limits<float>::infinity(), std::numeric_limits<float>::quiet_NaN()};
+  // Every 257th float from 0 to 1 (about 4 million), by bit pattern.
+  uint32_t one;
+  const float f1 = 1.0f;
+  std::memcpy(&one, &f1, 4);
+  for (uint32_t u = 0; u <= one; u += 257) {
+    float f;
+    std::memcpy(&f, &u, 4);
+    values.push_back(f);
+  }
+  while (values.size() % 3) values.push_back(0.25f);
+  fb.rgb = values;
+  std::vector<uint8_t> bytes;
+  toSrgb8(fb, bytes);
+  ASSERT_EQ(bytes.size(), values.size());
+  size_t wrong = 0;
+  for (size_t i = 0; i < values.size(); ++i) wrong += bytes[i] != formula(values[i]);
+  EXPECT_EQ(wrong, 0u);
 }
 
 TEST(ImageOutput, WritesPngAndLayeredExr) {
