@@ -29,3 +29,9 @@ add_executable(bench_human_motion bench_human_motion.cpp)
 target_compile_definitions(bench_human_motion PRIVATE POSETALK_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 target_link_libraries(bench_human_motion PRIVATE posetalk_motion posetalk_data posetalk_audio posetalk_core
                       posetalk_warnings)
+
+add_executable(bench_synth bench_synth.cpp)
+target_compile_definitions(bench_synth PRIVATE POSETALK_BIN="$<TARGET_FILE:posetalk>"
+                           POSETALK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_synth PRIVATE posetalk_warnings)
+add_dependencies(bench_synth posetalk)

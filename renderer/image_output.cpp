@@ -54,9 +54,9 @@ struct SrgbTable {
   }
 };
 
-uint8_t encodeSrgb(float linear) {
+const SrgbTable& srgbTable() {
   static const SrgbTable table;
-  return table.encode(linear);
+  return table;
 }
 
 std::string lowerExtension(const std::string& path) {
@@ -69,7 +69,8 @@ std::string lowerExtension(const std::string& path) {
 
 void toSrgb8(const Framebuffer& fb, std::vector<uint8_t>& rgb) {
   rgb.resize(fb.rgb.size());
-  for (size_t i = 0; i < fb.rgb.size(); ++i) rgb[i] = encodeSrgb(fb.rgb[i]);
+  const SrgbTable& table = srgbTable();
+  for (size_t i = 0; i < fb.rgb.size(); ++i) rgb[i] = table.encode(fb.rgb[i]);
 }
 
 void writeFrame(const std::string& path, const Framebuffer& fb) {
@@ -118,7 +119,7 @@ void writeFrame(const std::string& path, const Framebuffer& fb) {
     spec.attribute("oiio:UnassociatedAlpha", 1);
     std::vector<uint8_t> px(n * size_t(nch));
     for (size_t i = 0; i < n; ++i) {
-      for (int k = 0; k < 3; ++k) px[i * size_t(nch) + size_t(k)] = encodeSrgb(fb.rgb[3 * i + size_t(k)]);
+      for (int k = 0; k < 3; ++k) px[i * size_t(nch) + size_t(k)] = srgbTable().encode(fb.rgb[3 * i + size_t(k)]);
       if (png) px[i * 4 + 3] = uint8_t(std::lround(std::clamp(fb.alpha[i], 0.0f, 1.0f) * 255.0f));
     }
     ok = writer->open(out.temp(), spec) && writer->write_image(OIIO::TypeDesc::UINT8, px.data());

@@ -8,9 +8,13 @@
 // model is loaded, so --model ict.ptm works). Defaults (shipped models,
 // speaker ada, the sample speech) come from src/app/defaults.h, which
 // predict, eval and finetune share.
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <vector>
+
+#include <sys/resource.h>
 
 #include "src/app/commands.h"
 #include "src/app/defaults.h"
@@ -44,7 +48,7 @@ void addSynthCommand(CLI::App& app) {
     std::string speaker = kDefaultSpeaker, poseModel = "posegan", faceModel = "pgface", data, vid2vid;
     HeadVideoOptions video;
     int width = 0, height = 0;
-    bool noLipClosures = false;
+    bool noLipClosures = false, stats = false;
     EncodingOptions encoding;
   };
   auto o = std::make_shared<Options>();
@@ -74,6 +78,9 @@ void addSynthCommand(CLI::App& app) {
                   "Refine every rendered frame with this image-to-image generator (train vid2vid, or a\n"
                   "TorchScript module: forward(render_t, render_prev, generated_prev), [1,3,H,W] in [-1,1])");
   addLipClosureFlag(*cmd, o->noLipClosures);
+  cmd->add_flag("--stats", o->stats,
+                "Print the time of each stage (sound track, features and motion, rendering, encoding),\n"
+                "the real-time factor and the peak memory on stderr (build/bench/bench_synth reads it)");
   addSceneOptions(*cmd, o->video);
   cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
@@ -94,8 +101,12 @@ void addSynthCommand(CLI::App& app) {
     std::unique_ptr<TemporarySpeechFile> speech;
     const std::string audioPath = audioOrSpeech(o->audio, o->text, speech);
     const FrameRate fps = parseFrameRate(o->encoding.fps);
+    using Clock = std::chrono::steady_clock;
+    auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+    const Clock::time_point start = Clock::now();
     // The models listen to the sound the video will carry (see TemporarySoundTrack).
     const TemporarySoundTrack soundTrack(audioPath, o->encoding);
+    const double soundSeconds = since(start);
     LearnedMotionOptions learned;
     learned.audio = soundTrack.path();
     learned.speaker = o->speaker;
@@ -114,7 +125,9 @@ void addSynthCommand(CLI::App& app) {
     const bool loudness = o->faceModel == "loudness";
     // The jaw that follows the loudness needs no face model: any head (--model ict.ptm) can use it.
     learned.faceModel = loudness ? "" : o->faceModel == "pgface" ? shippedModel("pgface.face", "--face-model") : o->faceModel;
+    const Clock::time_point motionStart = Clock::now();
     const LearnedMotion motion(learned, head.model());
+    const double motionSeconds = since(motionStart);
     std::unique_ptr<LoudnessMotion> jaw;
     if (loudness) jaw = std::make_unique<LoudnessMotion>(audioPath, head.model(), head.restPose(), fps.value(), head.scene().render.seed);
     MuxJob job;
@@ -124,14 +137,23 @@ void addSynthCommand(CLI::App& app) {
     job.height = head.scene().render.camera.height;
     job.encoding = o->encoding;
     job.progressLabel = "synth";
+    double renderSeconds = 0;
     job.frameAt = [&](int64_t i) {
+      const Clock::time_point frameStart = Clock::now();
+      struct AddTime {
+        double& to;
+        Clock::time_point from;
+        ~AddTime() { to += std::chrono::duration<double>(Clock::now() - from).count(); }
+      } add{renderSeconds, frameStart};
       const FrameMotion m = motion.frame(i);
       const uint8_t* rgb = head.renderRgb8(i, m.pose, m.identity, jaw ? jaw->frame(i).expression : m.expression);
       if (!refine) return rgb;
       refine->next(rgb, job.width, job.height, refined);  // frames come in order: the temporal input is the last one
       return static_cast<const uint8_t*>(refined.data());
     };
+    const Clock::time_point muxStart = Clock::now();
     MuxResult r = runMux(job);
+    const double muxSeconds = since(muxStart), totalSeconds = since(start);
     if (!ProgressBar::quiet()) {
       std::fprintf(stderr,
                    "wrote %s: %lld frames, %.3f s (speaker %s; pose: %s; face: %s%s%s)\n", o->output.c_str(),
@@ -139,6 +161,17 @@ void addSynthCommand(CLI::App& app) {
                    learned.poseModel.empty() || pm == "mean" ? pm.c_str() : learned.poseModel.c_str(),
                    loudness ? "loudness-driven jaw" : learned.faceModel.c_str(), refine ? "; vid2vid: " : "",
                    o->vid2vid.c_str());
+    }
+    if (o->stats) {
+      rusage usage{};
+      getrusage(RUSAGE_SELF, &usage);
+      std::fprintf(stderr,
+                   "synth stats: sound track %.2f s, features and motion %.2f s, rendering %.2f s (%.1f ms a frame), "
+                   "encoding and muxing %.2f s; %lld frames, %.2f s of video in %.2f s: real-time factor %.3f; "
+                   "peak memory %.0f MB\n",
+                   soundSeconds, motionSeconds, renderSeconds, 1000 * renderSeconds / double(std::max<int64_t>(1, r.frames)),
+                   muxSeconds - renderSeconds, static_cast<long long>(r.frames), r.videoSeconds, totalSeconds,
+                   totalSeconds / std::max(1e-9, r.videoSeconds), double(usage.ru_maxrss) / 1024);
     }
   });
 }
