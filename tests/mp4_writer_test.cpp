@@ -3,6 +3,7 @@
 // atomic output, and the same bytes every time.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -10,6 +11,7 @@
 #include "src/core/error.h"
 #include "src/video/av_sync.h"
 #include "src/video/mp4_writer.h"
+#include "src/video/video_reader.h"
 #include "tests/test_support.h"
 
 namespace posetalk {
@@ -98,6 +100,67 @@ INSTANTIATE_TEST_SUITE_P(
                       LengthCase{"one_minute_25fps", {25, 1}, 1500},
                       LengthCase{"ten_minutes", {30, 1}, 18000}),
     [](const auto& p) { return std::string(p.param.name); });
+
+// A/V sync by content, not by durations: clicks in the sound at the times of
+// frames 15, 46 and 77, and only those frames white. Read back, both streams
+// start at 0, each click is heard within 2 ms of its frame's time, and the
+// white frames are those frames (at 25 fps with a 44.1 kHz sound, whose
+// frame boundaries never fall on a sample, and at 30 fps with 48 kHz).
+TEST(Mp4Writer, AClickLandsOnItsFrame) {
+  for (const auto& [fps, rate] : {std::pair<FrameRate, int>{{30, 1}, 48000}, {{25, 1}, 44100}}) {
+    ScratchDir dir;
+    const std::string path = dir / "clicks.mp4";
+    const std::vector<int64_t> clicks = {15, 46, 77};
+    const int64_t frames = 100;
+    const int64_t samples = frames * rate * fps.den / fps.num;
+    auto clickSample = [&](int64_t frame) { return frame * rate * fps.den / fps.num; };  // exact here
+    Mp4WriterSettings s = smallSettings(64, 64, fps, rate);
+    Mp4Writer writer(path, s);
+    int64_t given = 0;
+    auto readAudio = [&](float* out, size_t max) {
+      const size_t n = size_t(std::min<int64_t>(int64_t(max), samples - given));
+      for (size_t k = 0; k < n; ++k) {
+        const int64_t at = given + int64_t(k);
+        bool on = false;
+        for (int64_t c : clicks) on = on || (at >= clickSample(c) && at < clickSample(c) + rate / 1000);  // 1 ms
+        out[k] = on ? 0.9f : 0.0f;
+      }
+      given += int64_t(n);
+      return n;
+    };
+    std::vector<uint8_t> black(64 * 64 * 3, 0), white(64 * 64 * 3, 255);
+    auto frameAt = [&](int64_t i) {
+      return std::find(clicks.begin(), clicks.end(), i) != clicks.end() ? white.data() : black.data();
+    };
+    writeSynchronized(writer, readAudio, frameAt);
+    writer.finish();
+
+    const test::MediaProbe p = test::probe(path);
+    ASSERT_TRUE(p.find("video") && p.find("audio"));
+    EXPECT_DOUBLE_EQ(p.find("video")->startSeconds, 0.0);
+    EXPECT_NEAR(p.find("audio")->startSeconds, 0.0, 1e-9) << "the AAC priming is an edit, not a delay";
+    // Heard: the first sample of each burst well above AAC's ringing.
+    const std::vector<float> sound = AudioDecoder::decodeAll(path, {rate, 1});
+    std::vector<double> heard;
+    for (size_t i = 0; i < sound.size(); ++i) {
+      if (std::fabs(sound[i]) > 0.45f && (heard.empty() || double(i) / rate > heard.back() + 0.1)) {
+        heard.push_back(double(i) / rate);
+      }
+    }
+    ASSERT_EQ(heard.size(), clicks.size());
+    for (size_t k = 0; k < clicks.size(); ++k) {
+      EXPECT_NEAR(heard[k], double(clicks[k]) / fps.value(), 0.002) << "click " << k << " at " << fps.value() << " fps";
+    }
+    // Seen: frame i in presentation order is the i-th decoded.
+    VideoReader video(path);
+    std::vector<int64_t> seen;
+    std::vector<uint8_t> rgb;
+    for (int64_t i = 0; video.next(rgb); ++i) {
+      if (rgb[3 * (32 * 64 + 32)] > 128) seen.push_back(i);
+    }
+    EXPECT_EQ(seen, clicks);
+  }
+}
 
 TEST(Mp4Writer, IndexIsAtTheFront) {
   ScratchDir dir;

@@ -105,6 +105,7 @@ MediaProbe probe(const std::string& path) {
                                                      : "other";
     s.codec = avcodec_get_name(par->codec_id);
     if (st->duration != AV_NOPTS_VALUE) s.durationSeconds = double(st->duration) * av_q2d(st->time_base);
+    if (st->start_time != AV_NOPTS_VALUE) s.startSeconds = double(st->start_time) * av_q2d(st->time_base);
     s.width = par->width;
     s.height = par->height;
     if (s.type == "video") {

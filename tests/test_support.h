@@ -44,6 +44,7 @@ struct StreamProbe {
   std::string type;   // "video" or "audio"
   std::string codec;  // "h264", "aac", ...
   double durationSeconds = 0;
+  double startSeconds = 0;  // the stream's start_time (edit lists applied)
   int width = 0, height = 0;
   std::string pixelFormat;
   int sampleRate = 0, channels = 0;
