@@ -668,5 +668,28 @@ TEST(LipClosure, ClosesTheLipsOverAnOpenJaw) {
   EXPECT_FLOAT_EQ(d[0], 0.5f);
 }
 
+TEST(LipClosure, TheMouthRestsInPausesAndMovesNearSpeech) {
+  const std::vector<PhoneSegment> phones = {
+      {phoneIndex("SIL"), 0.00, 0.50, 0},  // the audio's start: rest up to the speech
+      {phoneIndex("AA"), 0.50, 0.80, 0},
+      {phoneIndex("SIL"), 0.80, 0.90, 0},  // shorter than 150 ms: the model's
+      {phoneIndex("IY"), 0.90, 1.20, 0},
+      {phoneIndex("SIL"), 1.20, 2.00, 0},  // a pause: rest in its middle, less near the speech
+      {phoneIndex("AA"), 2.00, 2.30, 0},
+  };
+  const std::vector<float> w = pauseRestWeights(phones, 30.0, 70);
+  EXPECT_NEAR(w[0], 1.0f, 1e-3);
+  EXPECT_GT(w[14], 0.5f);       // 33 ms before the speech (1 - e^(-33/45) = 0.52)
+  EXPECT_FLOAT_EQ(w[15], 0.0f);  // speech
+  EXPECT_FLOAT_EQ(w[25], 0.0f);  // the short pause
+  EXPECT_NEAR(w[48], 1.0f, 1e-3);  // the middle of the long pause
+  EXPECT_LT(w[37], 0.6f);          // 33 ms after the speech
+  EXPECT_LT(w[59], 0.6f);          // 33 ms before it
+  const std::vector<std::string> names = {"jawOpen", "mouthFunnel", "eyeBlink_L"};
+  std::vector<float> c = {0.4f, 0.2f, 0.7f, 0.4f, 0.2f, 0.7f};
+  applyMouthRest({1.0f, 0.5f}, names, c.data(), 3, 0);
+  EXPECT_EQ(c, (std::vector<float>{0.0f, 0.0f, 0.7f, 0.2f, 0.1f, 0.7f}));  // blinks are not the mouth
+}
+
 }  // namespace
 }  // namespace posetalk

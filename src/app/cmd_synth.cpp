@@ -39,7 +39,7 @@ void addSpeechOptions(CLI::App& cmd, std::string& audio, std::string& text, cons
 void addLipClosureFlag(CLI::App& cmd, bool& off) {
   cmd.add_flag("--no-lip-closures", off,
                "Leave PGFace's mouth as it is: no closing of the lips at the /p b m/ that PocketSphinx\n"
-               "hears (src/motion/lip_closure.h)");
+               "hears, no rest in its pauses (src/motion/lip_closure.h)");
 }
 
 void addSynthCommand(CLI::App& app) {

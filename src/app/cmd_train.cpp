@@ -346,9 +346,8 @@ void addPredictCommand(CLI::App& app) {
       NpyArray coefficients = face->generate(features, poses, o->speaker);
       if (!o->noLipClosures && !phones.empty()) {  // as synth's, at the models' rate
         const MorphableModel head = loadModelNamed(face->info().morphableModel);
-        applyLipClosures(bilabialClosureWeights(phones, double(info.fpsNum) / info.fpsDen, coefficients.rows()),
-                         head.expressionNames, coefficients.data.data(), coefficients.cols(),
-                         size_t(head.identityCount()));
+        applyArticulation(phones, double(info.fpsNum) / info.fpsDen, coefficients.rows(), head.expressionNames,
+                          coefficients.data.data(), coefficients.cols(), size_t(head.identityCount()));
       }
       files.emplace_back(coeffsPath, npyBytes(coefficients.data.data(), coefficients.shape));
     } else {

@@ -106,8 +106,7 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
   // On the video's frames, after the resampling that would smear a closure
   // one frame long.
   if (face && o.lipClosures && !phones.empty()) {
-    applyLipClosures(bilabialClosureWeights(phones, o.fps, expression_.rows()), model.expressionNames,
-                     expression_.data.data(), ne, 0);
+    applyArticulation(phones, o.fps, expression_.rows(), model.expressionNames, expression_.data.data(), ne, 0);
   }
 }
 

@@ -61,4 +61,41 @@ bool applyLipClosures(const std::vector<float>& weights, const std::vector<std::
   return true;
 }
 
+std::vector<float> pauseRestWeights(const std::vector<PhoneSegment>& phones, double fps, size_t frames) {
+  constexpr double kMinPause = 0.15, kSpread = 0.045;  // s
+  std::vector<float> w(frames, 0.0f);
+  const int sil = phoneIndex("SIL");
+  for (const PhoneSegment& s : phones) {
+    if (s.phone != sil || s.end - s.start < kMinPause) continue;
+    // The audio's own ends are not speech: no blending towards them.
+    const bool first = s.start <= 0, last = &s == &phones.back();
+    const long a = std::max(0L, long(std::ceil(s.start * fps))), b = std::min(long(frames) - 1, long(std::floor(s.end * fps)));
+    for (long i = a; i <= b; ++i) {
+      const double t = double(i) / fps;
+      const double d = std::min(first ? 1e9 : t - s.start, last ? 1e9 : s.end - t);
+      w[size_t(i)] = float(1 - std::exp(-std::max(0.0, d) / kSpread));
+    }
+  }
+  return w;
+}
+
+void applyMouthRest(const std::vector<float>& weights, const std::vector<std::string>& names, float* c, size_t stride,
+                    size_t offset) {
+  std::vector<size_t> mouth;
+  for (size_t k = 0; k < names.size(); ++k) {
+    if (names[k].rfind("jaw", 0) == 0 || names[k].rfind("mouth", 0) == 0) mouth.push_back(k);
+  }
+  for (size_t i = 0; i < weights.size(); ++i) {
+    if (weights[i] <= 0) continue;
+    float* row = c + i * stride + offset;
+    for (size_t k : mouth) row[k] *= 1.0f - weights[i];
+  }
+}
+
+void applyArticulation(const std::vector<PhoneSegment>& phones, double fps, size_t frames,
+                       const std::vector<std::string>& names, float* c, size_t stride, size_t offset) {
+  applyMouthRest(pauseRestWeights(phones, fps, frames), names, c, stride, offset);
+  applyLipClosures(bilabialClosureWeights(phones, fps, frames), names, c, stride, offset);
+}
+
 }  // namespace posetalk

@@ -44,4 +44,25 @@ std::vector<float> bilabialClosureWeights(const std::vector<PhoneSegment>& phone
 bool applyLipClosures(const std::vector<float>& weights, const std::vector<std::string>& expressionNames,
                       float* coefficients, size_t stride, size_t offset);
 
+// The mouth rests in the pauses: PGFace opens it 4-6 frames before speech
+// starts (dlib saw the opening rise from 0.20 to 0.23 over the 130 ms
+// before an onset), three times the synthetic speakers' 45 ms of
+// anticipation, and on recordings with long pauses that opening made the
+// mouth lead the sound (an A/V offset of -4 and -5 frames on the Dutch
+// voices). For each pause (SIL) of at least 150 ms: weight 1 - exp(-d / 45
+// ms) at a distance d inside it from the speech either side, as the
+// synthetic speakers' pause viseme blends with its neighbours.
+std::vector<float> pauseRestWeights(const std::vector<PhoneSegment>& phones, double fps, size_t frames);
+
+// Moves the jaw and mouth controls (names starting "jaw" or "mouth") to rest
+// by the weights; the rest of the face is untouched.
+void applyMouthRest(const std::vector<float>& weights, const std::vector<std::string>& expressionNames,
+                    float* coefficients, size_t stride, size_t offset);
+
+// Both of the above, rest first, for phones at `fps`: what synth and
+// predict apply to PGFace's expression coefficients.
+void applyArticulation(const std::vector<PhoneSegment>& phones, double fps, size_t frames,
+                       const std::vector<std::string>& expressionNames, float* coefficients, size_t stride,
+                       size_t offset);
+
 }  // namespace posetalk
