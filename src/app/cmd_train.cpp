@@ -345,9 +345,17 @@ void addPredictCommand(CLI::App& app) {
     if (face) {
       NpyArray coefficients = face->generate(features, poses, o->speaker);
       if (!o->noLipClosures && !phones.empty()) {  // as synth's, at the models' rate
-        const MorphableModel head = loadModelNamed(face->info().morphableModel);
-        applyArticulation(phones, double(info.fpsNum) / info.fpsDen, coefficients.rows(), head.expressionNames,
-                          coefficients.data.data(), coefficients.cols(), size_t(head.identityCount()));
+        // The constraints need the expressions' names, which the head the
+        // face model drives has; a .ptm since moved leaves the mouth as PGFace made it.
+        try {
+          const MorphableModel head = loadModelNamed(face->info().morphableModel);
+          if (size_t(head.identityCount() + head.expressionCount()) == coefficients.cols()) {
+            applyArticulation(phones, double(info.fpsNum) / info.fpsDen, coefficients.rows(), head.expressionNames,
+                              coefficients.data.data(), coefficients.cols(), size_t(head.identityCount()));
+          }
+        } catch (const Error& e) {
+          if (!ProgressBar::quiet()) std::fprintf(stderr, "predict: no lip closures (%s)\n", e.what());
+        }
       }
       files.emplace_back(coeffsPath, npyBytes(coefficients.data.data(), coefficients.shape));
     } else {
