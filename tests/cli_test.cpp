@@ -334,16 +334,19 @@ TEST_P(Interrupted, LeavesNothingAtTheOutputPath) {
   test::ffmpeg("-f lavfi -i sine=frequency=200:sample_rate=16000:duration=600 -c:a pcm_s16le " +
                quote(audio));
   const std::string out = dir / "out.mp4";
+  const std::string scratchTmp = dir / "tmp";  // $TMPDIR: synth's sound track goes there
+  fs::create_directories(scratchTmp);
   // 10 minutes at 512x512, preset slow: minutes of work, stopped after 2 s.
   test::CommandResult r = test::run(
-      quote(POSETALK_BIN) + " -q synth --preset slow --audio " + quote(audio) + " -o " +
-      quote(out) + " & pid=$!; sleep 2; kill -" + GetParam() + " $pid; wait $pid; echo $?");
+      "TMPDIR=" + quote(scratchTmp) + " " + quote(POSETALK_BIN) + " -q synth --preset slow --audio " + quote(audio) +
+      " -o " + quote(out) + " & pid=$!; sleep 2; kill -" + GetParam() + " $pid; wait $pid; echo $?");
   EXPECT_NE(r.out, "0\n") << "the run finished before it was stopped";
   EXPECT_FALSE(fs::exists(out));
   if (std::string(GetParam()) != "KILL") {
     for (const std::string& name : dir.list()) {
       EXPECT_EQ(name.find(".tmp"), std::string::npos) << "left: " << name;
     }
+    EXPECT_TRUE(fs::is_empty(scratchTmp)) << "a temporary file in $TMPDIR was left";
   }
 }
 

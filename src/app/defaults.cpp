@@ -1,7 +1,5 @@
 #include "src/app/defaults.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
@@ -10,6 +8,7 @@
 #include <fmt/ranges.h>
 
 #include "src/audio/wav_writer.h"
+#include "src/core/atomic_output.h"
 #include "src/core/error.h"
 #include "src/data/speech_synthesizer.h"
 
@@ -52,23 +51,8 @@ std::string shippedPoseModel(const std::string& speaker, const char* option, con
 }
 
 TemporarySpeechFile::TemporarySpeechFile(const std::string& text) {
-  Speech speech = synthesizeSpeech(text);
-  std::string dir = std::filesystem::temp_directory_path().string();
-  std::string tmpl = dir + "/posetalk-speech-XXXXXX.wav";
-  int fd = mkstemps(tmpl.data(), 4);
-  if (fd < 0) fail("cannot create a temporary file in {}", dir);
-  close(fd);
-  try {
-    writeWav16(tmpl, speech.samples, speech.sampleRate, 1);
-  } catch (...) {
-    unlink(tmpl.c_str());
-    throw;
-  }
-  path_ = tmpl;
-}
-
-TemporarySpeechFile::~TemporarySpeechFile() {
-  if (!path_.empty()) unlink(path_.c_str());
+  const Speech speech = synthesizeSpeech(text);
+  writeWav16(file_.path(), speech.samples, speech.sampleRate, 1);
 }
 
 std::string audioOrSpeech(const std::string& audio, const std::string& text,

@@ -7,6 +7,8 @@
 #include <memory>
 #include <string>
 
+#include "src/core/atomic_output.h"
+
 namespace posetalk {
 
 // The speaker every command defaults to (one of the shipped models').
@@ -29,13 +31,10 @@ std::string shippedPoseModel(const std::string& speaker, const char* option, con
 class TemporarySpeechFile {
  public:
   explicit TemporarySpeechFile(const std::string& text);
-  ~TemporarySpeechFile();
-  TemporarySpeechFile(const TemporarySpeechFile&) = delete;
-  TemporarySpeechFile& operator=(const TemporarySpeechFile&) = delete;
-  const std::string& path() const { return path_; }
+  const std::string& path() const { return file_.path(); }
 
  private:
-  std::string path_;
+  TemporaryFile file_{"posetalk-speech", ".wav"};
 };
 
 // `audio` if given, else a temporary file of `text` spoken (or, with no text

@@ -1,14 +1,11 @@
 #include "src/app/encoding_options.h"
 
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 #include <vector>
-
-#include <unistd.h>
 
 #include "src/app/commands.h"
 #include "src/audio/audio_decoder.h"
+#include "src/core/atomic_output.h"
 #include "src/core/error.h"
 #include "src/core/progress.h"
 #include "src/video/av_sync.h"
@@ -72,15 +69,9 @@ MuxResult runMux(const MuxJob& job) {
 }
 
 TemporarySoundTrack::TemporarySoundTrack(const std::string& audioPath, const EncodingOptions& encoding) {
-  const std::string dir = std::filesystem::temp_directory_path().string();
-  std::string tmpl = dir + "/posetalk-soundtrack-XXXXXX.mp4";
-  const int fd = mkstemps(tmpl.data(), 4);
-  if (fd < 0) fail("cannot create a temporary file in {}", dir);
-  close(fd);
-  path_ = tmpl;
   MuxJob job;
   job.audioPath = audioPath;
-  job.outputPath = path_;
+  job.outputPath = file_.path();
   job.width = job.height = 16;
   job.encoding = encoding;
   job.encoding.preset = "ultrafast";  // the picture is thrown away; the AAC does not depend on it
@@ -88,12 +79,12 @@ TemporarySoundTrack::TemporarySoundTrack(const std::string& audioPath, const Enc
   job.frameAt = [&](int64_t) { return black.data(); };
   try {
     runMux(job);
-  } catch (...) {
-    unlink(path_.c_str());
+  } catch (const Error& e) {
+    // The writer names its target as -o; this one is not the user's.
+    const std::string what = e.what(), asOutput = "-o " + file_.path();
+    if (what.rfind(asOutput, 0) == 0) fail("the temporary sound track {}{}", file_.path(), what.substr(asOutput.size()));
     throw;
   }
 }
-
-TemporarySoundTrack::~TemporarySoundTrack() { unlink(path_.c_str()); }
 
 }  // namespace posetalk

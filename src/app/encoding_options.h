@@ -7,6 +7,7 @@
 #include <functional>
 #include <string>
 
+#include "src/core/atomic_output.h"
 #include "src/video/mp4_writer.h"
 
 namespace posetalk {
@@ -54,13 +55,10 @@ MuxResult runMux(const MuxJob& job);
 class TemporarySoundTrack {
  public:
   TemporarySoundTrack(const std::string& audioPath, const EncodingOptions& encoding);
-  ~TemporarySoundTrack();
-  TemporarySoundTrack(const TemporarySoundTrack&) = delete;
-  TemporarySoundTrack& operator=(const TemporarySoundTrack&) = delete;
-  const std::string& path() const { return path_; }
+  const std::string& path() const { return file_.path(); }
 
  private:
-  std::string path_;
+  TemporaryFile file_{"posetalk-soundtrack", ".mp4"};
 };
 
 }  // namespace posetalk

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -186,6 +187,22 @@ void installCleanupSignalHandlers() {
     sigaction(sig, nullptr, &old);
     if (old.sa_handler != SIG_IGN) sigaction(sig, &sa, nullptr);
   }
+}
+
+TemporaryFile::TemporaryFile(const std::string& prefix, const std::string& suffix) {
+  const char* env = std::getenv("TMPDIR");
+  const std::string dir = env && *env ? env : "/tmp";
+  std::string path = dir + "/" + prefix + "-XXXXXX" + suffix;
+  const int fd = mkstemps(path.data(), int(suffix.size()));
+  if (fd < 0) fail("cannot create a temporary file in {} (the folder $TMPDIR names, else /tmp): {}", dir, std::strerror(errno));
+  close(fd);
+  path_ = path;
+  slot_ = registerTemp(path_);
+}
+
+TemporaryFile::~TemporaryFile() {
+  unlink(path_.c_str());
+  unregisterTemp(slot_);
 }
 
 }  // namespace posetalk

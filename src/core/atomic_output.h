@@ -16,6 +16,23 @@
 
 namespace posetalk {
 
+// A scratch file in $TMPDIR (else /tmp) named PREFIX-XXXXXX + SUFFIX,
+// removed when this goes or when the process gets SIGINT/SIGTERM/SIGHUP, as
+// AtomicOutput's temporary files are; an Error naming the folder if it
+// cannot be made.
+class TemporaryFile {
+ public:
+  TemporaryFile(const std::string& prefix, const std::string& suffix);
+  ~TemporaryFile();
+  TemporaryFile(const TemporaryFile&) = delete;
+  TemporaryFile& operator=(const TemporaryFile&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  int slot_ = -1;  // index in the signal-cleanup registry
+};
+
 class AtomicOutput {
  public:
   // Checks that the target is not a folder, makes its folder if missing, and
