@@ -21,7 +21,7 @@ uint8_t encodeSrgbExactly(float linear) {
   return uint8_t(std::lround(v * 255.0f));
 }
 
-// The same bytes without a powf per channel (a third of synth's time at one
+// The same bytes without a powf per channel (a sixth of synth's CPU time at one
 // sample per pixel went there): the curve is monotonic, so code k starts at
 // the smallest float that encodes to k, found once by bisection on the
 // floats' bit patterns; a value's code is then a bucket lookup and a step or

@@ -140,16 +140,14 @@ void addSynthCommand(CLI::App& app) {
     double renderSeconds = 0;
     job.frameAt = [&](int64_t i) {
       const Clock::time_point frameStart = Clock::now();
-      struct AddTime {
-        double& to;
-        Clock::time_point from;
-        ~AddTime() { to += std::chrono::duration<double>(Clock::now() - from).count(); }
-      } add{renderSeconds, frameStart};
       const FrameMotion m = motion.frame(i);
       const uint8_t* rgb = head.renderRgb8(i, m.pose, m.identity, jaw ? jaw->frame(i).expression : m.expression);
-      if (!refine) return rgb;
-      refine->next(rgb, job.width, job.height, refined);  // frames come in order: the temporal input is the last one
-      return static_cast<const uint8_t*>(refined.data());
+      if (refine) {
+        refine->next(rgb, job.width, job.height, refined);  // frames come in order: the temporal input is the last one
+        rgb = refined.data();
+      }
+      renderSeconds += since(frameStart);
+      return rgb;
     };
     const Clock::time_point muxStart = Clock::now();
     MuxResult r = runMux(job);

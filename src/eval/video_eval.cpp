@@ -568,8 +568,8 @@ float closedBelow(const std::vector<VideoFrameMeasure>& frames) {
 BilabialClosure bilabialClosure(const std::vector<VideoFrameMeasure>& frames, double fps,
                                 const std::vector<PhoneSegment>& phones) {
   BilabialClosure r;
-  const float closedBelow = posetalk::closedBelow(frames);
-  if (std::isnan(closedBelow)) return r;
+  const float below = closedBelow(frames);
+  if (std::isnan(below)) return r;
   const int p = phoneIndex("P"), b = phoneIndex("B"), m = phoneIndex("M");
   const long n = long(frames.size());
   for (const PhoneSegment& s : phones) {
@@ -585,7 +585,7 @@ BilabialClosure bilabialClosure(const std::vector<VideoFrameMeasure>& frames, do
     }
     if (!std::isfinite(lowest)) continue;
     ++r.phones;
-    if (lowest <= closedBelow) ++r.closed;
+    if (lowest <= below) ++r.closed;
   }
   return r;
 }

@@ -27,9 +27,8 @@ struct LearnedMotionOptions {
   double fps = 30;        // the video's
   int threads = 0;        // for the speech features (0: all cores)
   uint64_t seed = 0;      // PoseGAN's take: another seed, another equally plausible motion
-  // The lips close at the recognizer's /p b m/ and the mouth rests in its pauses
-  // (src/motion/lip_closure.h);
-  // only with a face model that hears phones.
+  // The lips close at the recognizer's /p b m/ and the mouth rests in its
+  // pauses (src/motion/lip_closure.h); only with a face model that hears phones.
   bool lipClosures = true;
 };
 
