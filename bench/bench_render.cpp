@@ -126,8 +126,8 @@ int main(int argc, char** argv) {
     int spp;
     double contrast;  // adaptive_contrast; 0: uniform
   };
-  const double contrastDefault = loadScene("", {}).render.adaptiveContrast;
-  std::vector<Setting> settings = {{1, 0}, {4, 0}, {4, contrastDefault}, {8, contrastDefault}};
+  const RenderSettings defaults = loadScene("", {}).render;  // the default scene's: 9 spp, adaptive 0.2
+  std::vector<Setting> settings = {{1, 0}, {4, 0}, {defaults.samplesPerPixel, defaults.adaptiveContrast}};
   for (double c : contrasts) settings.push_back({extraSpp, c});
   double raw = 0, uniform4 = 0;
   for (const Setting& setting : settings) {
