@@ -14,6 +14,7 @@
 #include "src/face/builtin_head.h"
 #include "src/motion/lip_closure.h"
 #include "src/motion/pgface.h"
+#include "src/motion/pose_postfilter.h"
 #include "src/motion/posegan.h"
 #include "tests/test_support.h"
 
@@ -134,6 +135,17 @@ TEST(PoseGan, GeneratesAnyLengthWithoutSeams) {
     differs += std::abs(other[i].yaw - poses[i].yaw);
   }
   EXPECT_GT(differs, 0.0);
+  // Training calibrated each speaker's postfilter; generate applies it
+  // unless told not to, and keeps the start pose.
+  ASSERT_FALSE(g.info().speaker("ada")->postfilter.identity());
+  const HeadPose start = poses[500];
+  const std::vector<HeadPose> filtered = g.generate(features, "ada", &start, 3),
+                              raw = g.generate(features, "ada", &start, 3, false);
+  EXPECT_EQ(toArray(filtered[0]), toArray(raw[0]));
+  EXPECT_NEAR(filtered[0].yaw, start.yaw, 1e-6);
+  double changed = 0;
+  for (size_t i = 0; i < raw.size(); ++i) changed += std::abs(filtered[i].yaw - raw[i].yaw);
+  EXPECT_GT(changed, 0.0);
   // The CNN baseline is the paper's: deterministic, no noise channels.
   PoseTrainOptions c = tiny(dir / "cnn.pose");
   c.config.adversarial = false;
@@ -143,6 +155,17 @@ TEST(PoseGan, GeneratesAnyLengthWithoutSeams) {
   EXPECT_EQ(cnn.info().config.noiseDims, 0);
   const std::vector<HeadPose> c1 = cnn.generate(features, "ada", nullptr, 0), c2 = cnn.generate(features, "ada", nullptr, 7);
   for (size_t i = 0; i < c1.size(); ++i) EXPECT_EQ(toArray(c1[i]), toArray(c2[i]));
+  EXPECT_TRUE(cnn.info().speaker("ada")->postfilter.identity());
+  try {
+    calibratePoseModel(dir / "cnn.pose", dataset(), 0);
+    ADD_FAILURE() << "calibrated a CNN";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("cnn.pose: a deterministic pose model"), std::string::npos) << e.what();
+  }
+  // Calibrating again on the same data gives the same file.
+  const std::string before = test::readFile(dir / "m.pose");
+  calibratePoseModel(dir / "m.pose", dataset(), o.seed, dir / "again.pose");
+  EXPECT_EQ(test::readFile(dir / "again.pose"), before);
 }
 
 TEST(PoseGan, DamagedModelFilesAreClearErrors) {
@@ -334,6 +357,87 @@ TEST(MotionRealism, AmplitudeRatiosArePooledOverWindows) {
   merged.merge(doubled);
   EXPECT_NEAR(merged.ratio()[0], std::sqrt((1.0 + 4.0) / 2.0), 1e-5);
   EXPECT_EQ(merged.windows, 6u);
+}
+
+// A slow turn and a fast wobble, each with its own size: [frames][6] rows.
+std::vector<float> slowAndFast(size_t frames, double slow, double fast, double phase = 0) {
+  std::vector<float> p(frames * 6);
+  for (size_t t = 0; t < frames; ++t) {
+    const double x = double(t) / 30.0;
+    for (size_t k = 0; k < 6; ++k) {
+      p[t * 6 + k] = float(0.1 * double(k) + slow * std::sin(2 * M_PI * 0.15 * x + phase + double(k)) +
+                           fast * std::sin(2 * M_PI * 3.0 * x + 2 * phase + double(k)));
+    }
+  }
+  return p;
+}
+
+TEST(PosePostfilter, BandsAddUpToTheMotionAndKeepTheFirstFrame) {
+  const std::vector<float> p = slowAndFast(256, 1, 0.2);
+  std::vector<double> d(256);
+  for (size_t t = 0; t < d.size(); ++t) d[t] = p[t * 6 + 1];
+  const PosePostfilter f;
+  const auto bands = motionBands(d, f, 30);
+  ASSERT_EQ(bands.size(), kPostfilterBands);
+  for (size_t t = 0; t < d.size(); ++t) {
+    double sum = 0;
+    for (const auto& b : bands) sum += b[t];
+    EXPECT_NEAR(sum, d[t] - d[0], 1e-9);
+  }
+  for (const auto& b : bands) EXPECT_NEAR(b[0], 0.0, 1e-12);
+  // The 3 Hz wobble (0.2) lives in the three fastest bands, the 0.15 Hz turn
+  // (1) mostly in the slowest.
+  double fast = 0, slow = 0;
+  for (size_t t = 16; t < d.size() - 16; ++t) {  // away from the ends' reflections
+    const double x = double(t) / 30.0, wobble = 0.2 * std::sin(2 * M_PI * 3.0 * x + 1);
+    fast += std::pow(bands[0][t] + bands[1][t] + bands[2][t] - wobble, 2);
+    slow += std::pow(bands[kPostfilterBands - 1][t], 2);
+  }
+  EXPECT_LT(std::sqrt(fast / 224), 0.02);
+  EXPECT_GT(std::sqrt(slow / 224), 0.5);
+  // Gains of 1 change nothing; any gains keep the first frame exactly.
+  std::vector<float> same = p;
+  applyPostfilter(f, 30, same.data(), 256);
+  EXPECT_EQ(same, p);
+  PosePostfilter g;
+  for (auto& row : g.gains) row = {4, 3, 2, 0.5, 0.25, 2};
+  std::vector<float> filtered = p;
+  applyPostfilter(g, 30, filtered.data(), 256);
+  for (size_t k = 0; k < 6; ++k) EXPECT_EQ(filtered[k], p[k]);
+  EXPECT_NE(filtered, p);
+}
+
+TEST(PosePostfilter, CalibrationGivesTheRealSpreadAndSpeed) {
+  // The generator turns at half the real size and wobbles at twice the real
+  // speed: one gain could not fix both; the bands' gains do.
+  PostfilterSums sums;
+  AmplitudeSums before;
+  std::vector<std::pair<std::vector<float>, std::vector<float>>> windows;
+  for (int w = 0; w < 4; ++w) {
+    windows.push_back({slowAndFast(256, 0.5, 0.2, 0.7 * w), slowAndFast(256, 1, 0.1, 0.7 * w + 0.3)});
+    sums.add(windows.back().first, windows.back().second, 30);
+  }
+  EXPECT_EQ(sums.windows, 4u);
+  const PosePostfilter f = sums.solve();
+  AmplitudeSums raw, filtered;
+  auto poses = [](const std::vector<float>& v) {
+    std::vector<HeadPose> out(v.size() / 6);
+    for (size_t t = 0; t < out.size(); ++t) out[t] = {v[t * 6], v[t * 6 + 1], v[t * 6 + 2], v[t * 6 + 3], v[t * 6 + 4], v[t * 6 + 5]};
+    return out;
+  };
+  for (auto [generated, real] : windows) {
+    raw.add(poses(generated), poses(real));
+    applyPostfilter(f, 30, generated.data(), 256);
+    filtered.add(poses(generated), poses(real));
+  }
+  EXPECT_GT(raw.velocityRatio(), 1.3);
+  EXPECT_LT(raw.ratio()[1], 0.7);
+  for (size_t k = 0; k < 3; ++k) EXPECT_NEAR(filtered.ratio()[k], 1.0, 0.1) << "axis " << k;
+  EXPECT_NEAR(filtered.velocityRatio(), 1.0, 0.1);
+  // A dimension the real head never moves in keeps gain 1.
+  PostfilterSums still;
+  still.add(slowAndFast(256, 0.5, 0.2), std::vector<float>(256 * 6, 0.25f), 30);
+  EXPECT_TRUE(still.solve().identity());
 }
 
 TEST(MotionRealism, DiversityIsTheMeanDifferenceOfTwoTakes) {

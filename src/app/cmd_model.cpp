@@ -1,4 +1,5 @@
-// posetalk model import / model info: morphable face models; info on any model file.
+// posetalk model import / info / calibrate: morphable face models; info on any
+// model file; PoseGAN's motion postfilter fitted again on a dataset.
 #include <cstdio>
 
 #include "src/app/commands.h"
@@ -9,6 +10,7 @@
 #include "src/face/bfm_importer.h"
 #include "src/face/ict_importer.h"
 #include "src/face/model_file.h"
+#include "src/motion/posegan.h"
 
 namespace posetalk {
 
@@ -51,6 +53,38 @@ void addModelCommands(CLI::App& model) {
         std::fprintf(stderr, "wrote %s: %d vertices, %d triangles, %d identity and %d expression modes\n",
                      o->output.c_str(), m.vertexCount(), m.triangleCount(), m.identityCount(),
                      m.expressionCount());
+      }
+    });
+  }
+  {
+    struct Options {
+      std::string model, data, output;
+    };
+    auto o = std::make_shared<Options>();
+    CLI::App* cmd = model.add_subcommand(
+        "calibrate",
+        "Fit a PoseGAN model's motion postfilter again (docs/learning.md): for each of its speakers\n"
+        "in the dataset, a gain per pose dimension for slow motion (turns, nods) and one for fast, so\n"
+        "that on the speaker's training and validation clips (not the test split) the head moves as\n"
+        "much and as fast as the real one.\n"
+        "`train posegan` and `finetune` do this themselves; this is for models made before it (or on\n"
+        "other data). The weights are unchanged; --seed picks the four takes it measures.");
+    cmd->add_option("model", o->model, "A .pose file from `posetalk train posegan` (with noise)")->required();
+    cmd->add_option("--data", o->data, "A dataset with the model's speakers and features")->required();
+    cmd->add_option("-o,--output", o->output, "Write here instead of replacing the model file");
+    cmd->callback([o] {
+      applyGlobalOptions();
+      const PoseModelInfo info = calibratePoseModel(o->model, o->data, globalOptions().seed, o->output);
+      if (ProgressBar::quiet()) return;
+      for (const PoseModelSpeaker& s : info.speakers) {
+        std::string line = s.name + ": gains from the fastest band to the slowest:";
+        const char* axes[] = {"pitch", "yaw", "roll"};
+        for (size_t k = 0; k < 3; ++k) {
+          line += std::string(" ") + axes[k];
+          for (double g : s.postfilter.gains[k]) line += fmt::format(" {:.2f}", g);
+          line += k < 2 ? ";" : "";
+        }
+        std::fprintf(stderr, "%s\n", line.c_str());
       }
     });
   }

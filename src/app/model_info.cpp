@@ -124,6 +124,12 @@ std::string describeLearned(const std::string& path, const std::string& magic) {
     std::vector<std::string> names;
     for (const json& s : j["speakers"]) names.push_back(s.is_object() ? s.value("name", "?") : "?");
     line(out, "speakers", fmt::format("{}: {}", names.size(), joinNames(names, 20)));
+    size_t filtered = 0;
+    for (const json& s : j["speakers"]) filtered += s.is_object() && s.contains("postfilter");
+    if (filtered > 0) {
+      line(out, "postfilter", fmt::format("motion gains per band calibrated for {} of {} speakers (`model calibrate`)",
+                                          filtered, names.size()));
+    }
   }
   if (j.contains("training") && j["training"].is_object()) {
     const json& t = j["training"];

@@ -135,7 +135,13 @@ json infoToJson(const PoseModelInfo& m) {
   j["config"] = {{"feature_dims", m.config.featureDims}, {"window", m.config.window}, {"width", m.config.width},
                  {"adversarial", m.config.adversarial}, {"noise_dims", m.config.noiseDims}};
   json speakers = json::array();
-  for (const PoseModelSpeaker& s : m.speakers) speakers.push_back(torchutil::speakerPosesJson(s.name, s.poses));
+  for (const PoseModelSpeaker& s : m.speakers) {
+    json js = torchutil::speakerPosesJson(s.name, s.poses);
+    if (!s.postfilter.identity()) {
+      js["postfilter"] = {{"sigmas_s", s.postfilter.sigmas}, {"gains", s.postfilter.gains}};
+    }
+    speakers.push_back(js);
+  }
   j["speakers"] = speakers;
   torchutil::writeCommon(j, m);
   return j;
@@ -159,6 +165,24 @@ PoseModelInfo infoFromJson(const json& j, const std::string& file) {
     JsonReader s(file, speakers[i], "speakers[" + std::to_string(i) + "]");
     PoseModelSpeaker sp;
     torchutil::readSpeakerPoses(s, sp.name, sp.poses);
+    if (s.has("postfilter")) {
+      JsonReader f = s.object("postfilter");
+      const std::vector<float> sigmas = f.numbers("sigmas_s", kPostfilterBands - 1);
+      for (size_t b = 0; b + 1 < kPostfilterBands; ++b) {
+        if (!(sigmas[b] > 0 && sigmas[b] < 60)) fail("{}: speakers[{}].postfilter.sigmas_s: expected 0 to 60 s", file, i);
+        sp.postfilter.sigmas[b] = sigmas[b];
+      }
+      const json& gains = f.raw("gains");
+      bool ok = gains.is_array() && gains.size() == 6;
+      for (size_t k = 0; ok && k < 6; ++k) {
+        ok = gains[k].is_array() && gains[k].size() == kPostfilterBands;
+        for (size_t b = 0; ok && b < kPostfilterBands; ++b) {
+          ok = gains[k][b].is_number() && gains[k][b].get<double>() > 0 && gains[k][b].get<double>() < 100;
+          if (ok) sp.postfilter.gains[k][b] = gains[k][b].get<double>();
+        }
+      }
+      if (!ok) fail("{}: speakers[{}].postfilter.gains: expected 6 rows of {} gains between 0 and 100", file, i, kPostfilterBands);
+    }
     m.speakers.push_back(sp);
   }
   return m;
@@ -256,7 +280,7 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   for (const std::string& name : names) {
     const DatasetSpeaker* s = data.speaker(name);
     if (!s) fail("--speaker {}: not in dataset {}", name, o.dataset);
-    info.speakers.push_back({s->name, s->poses});
+    info.speakers.push_back({s->name, s->poses, {}});
     for (const DatasetClip& c : s->clips) {
       if (c.split == Split::Test || int64_t(c.frames) < window) continue;
       const ClipArrays arrays = readClip(o.dataset, data, *s, c);
@@ -388,6 +412,68 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   info.validationLoss = checkpoint.bestLoss;
   saveModelFile(o.output, info, bestG);
   fs::remove(checkpointPath);
+  // The CNN baseline stays the paper's; a deterministic generator has no takes to calibrate on.
+  if (info.config.noiseDims > 0) return calibratePoseModel(o.output, o.dataset, o.seed);
+  return info;
+}
+
+PoseModelInfo calibratePoseModel(const std::string& modelPath, const std::string& dataset, uint64_t seed,
+                                 const std::string& output) {
+  const DatasetInfo data = readDataset(dataset);
+  auto [j, bytes] = torchutil::readModelFile(modelPath, kMagic, "pose model");
+  PoseModelInfo info = infoFromJson(j, modelPath);
+  if (info.config.noiseDims == 0) {
+    fail("{}: a deterministic pose model (the CNN baseline or a PoseGAN without noise); the postfilter is "
+         "calibrated on the takes of a PoseGAN with noise", modelPath);
+  }
+  if (std::abs(data.fps() - info.fps()) > 1e-9) {
+    fail("--data {}: {} frames per second; the pose model {} was trained at {}", dataset, data.fps(), modelPath, info.fps());
+  }
+  if (data.featureType != info.featureType || data.featureDims != info.config.featureDims) {
+    fail("--data {}: features {} [{}]; the pose model {} hears {} [{}]", dataset, data.featureType, data.featureDims,
+         modelPath, info.featureType, info.config.featureDims);
+  }
+  const PoseGenerator generator(modelPath);
+  const auto window = size_t(info.config.window);
+  bool calibrated = false;
+  for (PoseModelSpeaker& sp : info.speakers) {
+    const DatasetSpeaker* s = data.speaker(sp.name);
+    if (!s) continue;
+    // Training and validation clips: the gains are ratios of two spreads,
+    // and a speaker's validation minute holds too few turns to fix the slow
+    // bands (boris's yaw: 1.00 on validation alone, 1.54 on both); the
+    // generator's motion is no larger on the clips it trained on (the gains
+    // of the two agree within a few percent).
+    std::vector<const DatasetClip*> clips;
+    for (const DatasetClip& c : s->clips) {
+      if (c.split != Split::Test && c.frames >= window) clips.push_back(&c);
+    }
+    PostfilterSums sums;
+    for (const DatasetClip* c : clips) {
+      const ClipArrays a = readClip(dataset, data, *s, *c);
+      for (size_t b = 0; b + window <= c->frames; b += window / 4) {
+        NpyArray features;
+        features.shape = {window, a.features.cols()};
+        features.data.assign(a.features.data.begin() + long(b * a.features.cols()),
+                             a.features.data.begin() + long((b + window) * a.features.cols()));
+        std::vector<float> real(a.poses.data.begin() + long(b * 6), a.poses.data.begin() + long((b + window) * 6));
+        const HeadPose start{real[0], real[1], real[2], real[3], real[4], real[5]};
+        for (uint64_t take = 0; take < 4; ++take) {
+          std::vector<float> generated;
+          for (const HeadPose& h : generator.generate(features, sp.name, &start, seed + take, false)) {
+            generated.insert(generated.end(), {h.pitch, h.yaw, h.roll, h.tx, h.ty, h.tz});
+          }
+          sums.add(generated, real, info.fps());
+        }
+      }
+    }
+    if (sums.windows == 0) continue;
+    sp.postfilter = sums.solve();
+    calibrated = true;
+  }
+  if (!calibrated) fail("--data {}: none of the pose model's speakers has a clip of {} frames there", dataset, window);
+  json updated = infoToJson(info);
+  writeFileAtomically(output.empty() ? modelPath : output, std::string(kMagic) + "\n" + updated.dump() + "\n" + bytes);
   return info;
 }
 
@@ -408,7 +494,7 @@ PoseGenerator::~PoseGenerator() = default;
 const PoseModelInfo& PoseGenerator::info() const { return impl_->info; }
 
 std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const std::string& speaker,
-                                              const HeadPose* start, uint64_t seed) const {
+                                              const HeadPose* start, uint64_t seed, bool postfilter) const {
   const PoseModelInfo& m = impl_->info;
   const PoseModelSpeaker* s = m.speaker(speaker);
   if (!s) {
@@ -465,11 +551,15 @@ std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const st
     out.narrow(1, done, window - shared).copy_(y.narrow(1, shared, window - shared));
     done = first + window;
   }
+  // The speaker's postfilter, on the normalized poses (its gains are per
+  // dimension), relative to the first frame, so the start pose is kept.
+  torch::Tensor rows = out.narrow(1, 0, t).t().contiguous();  // [T, 6]
+  if (postfilter) applyPostfilter(s->postfilter, m.fps(), rows.data_ptr<float>(), size_t(t));
   std::vector<HeadPose> poses(static_cast<size_t>(t));
-  const auto acc = out.accessor<float, 2>();
+  const float* r = rows.data_ptr<float>();
   for (int64_t i = 0; i < t; ++i) {
     std::array<float, 6> v;
-    for (int k = 0; k < 6; ++k) v[size_t(k)] = acc[k][i];
+    std::copy_n(r + i * 6, 6, v.begin());
     poses[size_t(i)] = s->poses.denormalize(v);
   }
   return poses;

@@ -44,10 +44,12 @@
 #include "src/core/npy.h"
 #include "src/data/pose_preprocessing.h"
 #include "src/face/head_pose.h"
+#include "src/motion/pose_postfilter.h"
 
 namespace posetalk {
 
-constexpr int kPoseModelVersion = 2;  // 2: the noise input (version 1 files still load)
+// 2: the noise input; 3: the motion postfilter (versions 1 and 2 still load, unfiltered)
+constexpr int kPoseModelVersion = 3;
 
 struct PoseGanConfig {
   int featureDims = 29;
@@ -61,6 +63,7 @@ constexpr int kPoseNoiseStride = 8;  // frames between the noise's samples
 struct PoseModelSpeaker {
   std::string name;
   PoseNormalization poses;  // the speaker's pose statistics (their mean is the rest pose)
+  PosePostfilter postfilter;  // identity unless calibrated (PoseGAN with noise)
 };
 
 // What every learned model file records about how it was made.
@@ -111,8 +114,19 @@ struct TrainProgress {  // shared by every trainer
 
 // Trains (or resumes from "<output>.ckpt"), keeps the best epoch on the
 // validation clips (or the last), writes the model file atomically and removes the
-// checkpoint. Deterministic for a given seed and thread count.
+// checkpoint; a PoseGAN with noise is then calibrated (below). Deterministic
+// for a given seed and thread count.
 PoseModelInfo trainPoseGan(const PoseTrainOptions& options, const std::function<void(const TrainProgress&)>& progress);
+
+// Calibrates the motion postfilter (pose_postfilter.h) of each of the model's
+// speakers that `dataset` has, on that speaker's training and validation
+// clips (never the test split): windows of the model's length every quarter
+// window, each from the true pose at its start, four takes (seeds
+// seed..seed+3) of the unfiltered generator against the real poses.
+// Rewrites the model file (or writes `output`) atomically, the weights'
+// bytes unchanged, and returns the model's record.
+PoseModelInfo calibratePoseModel(const std::string& modelPath, const std::string& dataset, uint64_t seed,
+                                 const std::string& output = "");
 
 class PoseGenerator {
  public:
@@ -126,8 +140,10 @@ class PoseGenerator {
   // `start` (evaluation windows start from the true initial pose). `seed`
   // draws the generator's noise (which way a turn goes): another seed is
   // another take of the same speech; the same seed, the same bytes.
+  // `postfilter` false gives the generator's own motion, before the
+  // speaker's calibrated postfilter.
   std::vector<HeadPose> generate(const NpyArray& features, const std::string& speaker,
-                                 const HeadPose* start = nullptr, uint64_t seed = 0) const;
+                                 const HeadPose* start = nullptr, uint64_t seed = 0, bool postfilter = true) const;
 
  private:
   struct Impl;
