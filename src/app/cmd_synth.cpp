@@ -42,13 +42,19 @@ void addLipClosureFlag(CLI::App& cmd, bool& off) {
                "hears, no rest in its pauses (src/motion/lip_closure.h)");
 }
 
+void addPostfilterFlag(CLI::App& cmd, bool& off) {
+  cmd.add_flag("--no-postfilter", off,
+               "PoseGAN's own motion, without the speaker's calibrated postfilter (the gains per\n"
+               "frequency band that make the head move as much and as fast as the person: docs/learning.md)");
+}
+
 void addSynthCommand(CLI::App& app) {
   struct Options {
     std::string audio, text, output;
     std::string speaker = kDefaultSpeaker, poseModel = "posegan", faceModel = "pgface", data, vid2vid;
     HeadVideoOptions video;
     int width = 0, height = 0;
-    bool noLipClosures = false, stats = false;
+    bool noLipClosures = false, noPostfilter = false, stats = false;
     EncodingOptions encoding;
   };
   auto o = std::make_shared<Options>();
@@ -78,6 +84,7 @@ void addSynthCommand(CLI::App& app) {
                   "Refine every rendered frame with this image-to-image generator (train vid2vid, or a\n"
                   "TorchScript module: forward(render_t, render_prev, generated_prev), [1,3,H,W] in [-1,1])");
   addLipClosureFlag(*cmd, o->noLipClosures);
+  addPostfilterFlag(*cmd, o->noPostfilter);
   cmd->add_flag("--stats", o->stats,
                 "Print the time of each stage (sound track, features and motion, rendering, encoding),\n"
                 "the real-time factor and the peak memory on stderr (build/bench/bench_synth reads it)");
@@ -114,6 +121,7 @@ void addSynthCommand(CLI::App& app) {
     learned.threads = globalOptions().threads;
     learned.seed = globalOptions().seed;
     learned.lipClosures = !o->noLipClosures;
+    learned.postfilter = !o->noPostfilter;
     const std::string& pm = o->poseModel;
     if (pm == "mean" || pm == "random" || pm == "nn") learned.poseBaseline = pm;
     if (!o->data.empty() && pm != "random" && pm != "nn") fail("--data: only for --pose-model random or nn");

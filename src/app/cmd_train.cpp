@@ -290,7 +290,7 @@ void addFinetuneCommand(CLI::App& app) {
 void addPredictCommand(CLI::App& app) {
   struct Options {
     std::string audio, text, model = "posegan", faceModel = "pgface", speaker = kDefaultSpeaker, output;
-    bool noLipClosures = false;
+    bool noLipClosures = false, noPostfilter = false;
   };
   auto o = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -313,6 +313,7 @@ void addPredictCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("-o,--output", o->output, "The folder to write (made if missing)")->required();
   addLipClosureFlag(*cmd, o->noLipClosures);
+  addPostfilterFlag(*cmd, o->noPostfilter);
   cmd->callback([o] {
     applyGlobalOptions();
     namespace fs = std::filesystem;
@@ -335,7 +336,7 @@ void addPredictCommand(CLI::App& app) {
     std::vector<PhoneSegment> phones;
     const NpyArray features =
         featuresOfType(info.featureType, audioPath, info.fpsNum, info.fpsDen, globalOptions().threads, &phones);
-    const std::vector<HeadPose> poses = generator.generate(features, o->speaker, nullptr, globalOptions().seed);
+    const std::vector<HeadPose> poses = generator.generate(features, o->speaker, nullptr, globalOptions().seed, !o->noPostfilter);
     // One take: poses.csv and coeffs.npy replace the earlier take's together,
     // and an earlier coeffs.npy goes when this take has none.
     const std::string posesPath = (fs::path(o->output) / "poses.csv").string();

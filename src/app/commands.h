@@ -25,6 +25,7 @@ GlobalOptions& globalOptions();
 void addSpeechOptions(CLI::App& cmd, std::string& audio, std::string& text, const std::string& audioHelp);
 // --no-lip-closures, as synth and predict take it (src/motion/lip_closure.h).
 void addLipClosureFlag(CLI::App& cmd, bool& off);
+void addPostfilterFlag(CLI::App& cmd, bool& off);
 
 void addMuxCommand(CLI::App& app);
 void addSynthCommand(CLI::App& app);

@@ -79,7 +79,7 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
       fail("--speaker {}: --pose-model {} knows {}", o.speaker, o.poseModel, known);
     }
     poses = o.poseBaseline == "mean" ? std::vector<HeadPose>(features.rows(), speaker->poses.denormalize({0, 0, 0, 0, 0, 0}))
-                                     : pose->generate(features, o.speaker, nullptr, o.seed);
+                                     : pose->generate(features, o.speaker, nullptr, o.seed, o.postfilter);
   }
   // No face model: the model's neutral face (identity and expression 0).
   const size_t ni = size_t(model.identityCount()), ne = size_t(model.expressionCount()), k = ni + ne;

@@ -30,6 +30,7 @@ struct LearnedMotionOptions {
   // The lips close at the recognizer's /p b m/ and the mouth rests in its
   // pauses (src/motion/lip_closure.h); only with a face model that hears phones.
   bool lipClosures = true;
+  bool postfilter = true;  // PoseGAN's calibrated motion postfilter (src/motion/pose_postfilter.h)
 };
 
 class LearnedMotion {
