@@ -24,6 +24,9 @@
 // takes for differing at all (DSGAN, Yang et al. 2019), and L_amp holds each
 // take's spread and speed to the real window's. Inference draws the noise from a seed: another seed is
 // another take. noiseDims = 0, takes = 1, gamma = 0, delta = 0 is the paper's PoseGAN.
+// Each speaker's takes then pass a postfilter calibrated after training
+// (pose_postfilter.h: a gain per pose dimension and frequency band), so that
+// the head moves as much and as fast as that person's, not only on average.
 //
 // Inference of any length chains windows: the first starts from the
 // speaker's mean pose, each next one from the pose the one before generated
