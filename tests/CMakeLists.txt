@@ -15,6 +15,7 @@ function(posetalk_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
+posetalk_test(core_test core_test.cpp)
 posetalk_test(audio_test audio_decoder_test.cpp phonetic_features_test.cpp)
 posetalk_test(video_test mp4_writer_test.cpp)
 posetalk_test(cli_test cli_test.cpp newcomer_test.cpp)

@@ -2,7 +2,10 @@
 // every subcommand, and every bad input answered by one line naming the file
 // or option, a nonzero exit, and nothing at the output path.
 #include <gtest/gtest.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/sysmacros.h>
+#include <sys/un.h>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -149,6 +152,61 @@ TEST(Synth, TakesAnyAudioFile) {
                                          " --width 64 --height 64 --fps 24 -o " + quote(out));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   expectMatchingDurations(out, 24);
+}
+
+bool isCharDevice(const std::string& path, unsigned major, unsigned minor) {
+  struct stat st {};
+  return lstat(path.c_str(), &st) == 0 && S_ISCHR(st.st_mode) && st.st_rdev == makedev(major, minor);
+}
+
+// -o /dev/null times a run: the MP4 goes nowhere and /dev/null stays a
+// device; /dev/full is one line; a link is followed; a socket is refused.
+TEST(Synth, ADeviceIsASinkALinkIsFollowedASocketIsRefused) {
+  ScratchDir dir;
+  const std::string tiny = "-q synth -D camera.width=64 -D camera.height=64 -D samples=1 --text 'Hi.' -o ";
+  const std::string tmp = dir / "tmp";
+  fs::create_directories(tmp);
+  const std::string env = "TMPDIR=" + quote(tmp) + " ";
+  if (geteuid() == 0) {
+    // A node of /dev/null's and /dev/full's numbers first: should posetalk
+    // ever replace the node again, only the scratch one is lost.
+    const std::string null = dir / "null", full = dir / "full";
+    ASSERT_EQ(mknod(null.c_str(), S_IFCHR | 0666, makedev(1, 3)), 0);
+    ASSERT_EQ(mknod(full.c_str(), S_IFCHR | 0666, makedev(1, 7)), 0);
+    test::CommandResult r = test::run(env + "timeout 120 " + quote(POSETALK_BIN) + " " + tiny + quote(null));
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    ASSERT_TRUE(isCharDevice(null, 1, 3)) << "synth -o replaced a device node with a file";
+    r = test::run(env + "timeout 120 " + quote(POSETALK_BIN) + " " + tiny + quote(full));
+    EXPECT_EQ(r.exitCode, 1);
+    ASSERT_EQ(r.errLines().size(), 1u) << r.err;
+    EXPECT_NE(r.err.find("-o " + full + ": write failed: No space left on device"), std::string::npos) << r.err;
+    EXPECT_TRUE(isCharDevice(full, 1, 7));
+  }
+  test::CommandResult r = test::run(env + "timeout 120 " + quote(POSETALK_BIN) + " " + tiny + "/dev/null");
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(isCharDevice("/dev/null", 1, 3)) << "/dev/null is no longer a character device";
+  EXPECT_TRUE(fs::is_empty(tmp)) << "the scratch MP4 was left in $TMPDIR";
+
+  std::ofstream(dir / "real.mp4") << "an earlier take";
+  fs::create_symlink("real.mp4", dir / "link.mp4");
+  r = test::posetalk(tiny + quote(dir / "link.mp4"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(fs::is_symlink(dir / "link.mp4"));
+  EXPECT_EQ(fs::read_symlink(dir / "link.mp4"), "real.mp4");
+  expectMatchingDurations(dir / "real.mp4", 30);
+
+  const std::string sock = dir / "out.sock";
+  const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", sock.c_str());
+  ASSERT_EQ(bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr), 0);
+  r = test::posetalk(tiny + quote(sock));
+  close(fd);
+  EXPECT_EQ(r.exitCode, 1);
+  ASSERT_EQ(r.errLines().size(), 1u) << r.err;
+  EXPECT_NE(r.err.find("-o " + sock + ": is a socket"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::is_socket(sock));
 }
 
 TEST(Cli, EverySubcommandHasHelp) {

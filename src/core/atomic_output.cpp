@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <vector>
 
 #include "src/core/error.h"
 
@@ -55,13 +56,67 @@ extern "C" void removeTempsAndExit(int sig) {
 
 }  // namespace
 
-AtomicOutput::AtomicOutput(const std::string& target, const std::string& option)
-    : target_(target) {
+namespace {
+
+// The file `path` names once symbolic links in its last component are
+// followed (a relative link is relative to the link's folder; the kernel
+// resolves the parents as usual). A dangling link gives the path it points
+// to, which is then made.
+std::string followLinks(const std::string& path, const std::string& option) {
+  namespace fs = std::filesystem;
+  std::string at = path;
+  for (int hops = 0; hops < 40; ++hops) {
+    struct stat st {};
+    if (lstat(at.c_str(), &st) != 0 || !S_ISLNK(st.st_mode)) return at;
+    std::error_code ec;
+    const fs::path to = fs::read_symlink(at, ec);
+    if (ec) fail("{} {}: cannot read the symbolic link {}: {}", option, path, at, ec.message());
+    at = (to.is_absolute() ? to : fs::path(at).parent_path() / to).string();
+  }
+  fail("{} {}: too many levels of symbolic links", option, path);
+}
+
+const char* fileKind(mode_t mode) {
+  if (S_ISDIR(mode)) return "a folder";
+  if (S_ISSOCK(mode)) return "a socket";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  return "not a regular file";
+}
+
+}  // namespace
+
+AtomicOutput::AtomicOutput(const std::string& target, const std::string& option, OutputAccess how)
+    : target_(target), option_(option) {
   namespace fs = std::filesystem;
   if (target.empty()) fail("{}: the output path is empty", option);
+  struct stat st {};
+  if (stat(target.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+    if (S_ISDIR(st.st_mode)) fail("{} {}: is a folder, expected a file name", option, target);
+    if (!S_ISCHR(st.st_mode) && !S_ISFIFO(st.st_mode)) {
+      fail("{} {}: is {}; expected a file name, a FIFO or a character device such as /dev/null", option, target,
+           fileKind(st.st_mode));
+    }
+    // A device or FIFO is written where it is (open() follows any links,
+    // /proc/self/fd's too): never renamed over, never removed.
+    if (access(target.c_str(), W_OK) != 0) fail("{} {}: cannot be written: {}", option, target, std::strerror(errno));
+    device_ = true;
+    final_ = target;
+    if (how == OutputAccess::Seekable) {
+      const std::string ext = fs::path(target).extension().string();
+      scratch_ = std::make_unique<TemporaryFile>("posetalk-output", ext.size() < 16 ? ext : "");
+      temp_ = scratch_->path();
+    } else {
+      temp_ = target;
+    }
+    return;
+  }
+  // A regular file or a new path, perhaps through symbolic links.
+  final_ = followLinks(target, option);
   std::error_code ec;
-  if (fs::is_directory(target, ec)) fail("{} {}: is a folder, expected a file name", option, target);
-  fs::path p(target);
+  if (fs::is_directory(final_, ec)) fail("{} {}: is a folder, expected a file name", option, target);
+  fs::path p(final_);
   fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   madeFolders_ = makeFolders(dir.string(), option, target);
 
@@ -85,6 +140,7 @@ AtomicOutput::AtomicOutput(const std::string& target, const std::string& option)
 }
 
 AtomicOutput::~AtomicOutput() {
+  if (device_) return;  // the device is never removed; scratch_ removes itself
   if (!committed_ && !temp_.empty()) unlink(temp_.c_str());
   unregisterTemp(slot_);
   // A failed output leaves no folders behind either (rmdir removes only empty ones).
@@ -128,10 +184,54 @@ std::vector<std::string> makeFolders(const std::string& folder, const std::strin
   return made;
 }
 
+namespace {
+
+// Copies the file `from` into the device or FIFO `to`, as it is (no truncation, no rename).
+void copyInto(const std::string& from, const std::string& to, const std::string& option, const std::string& target) {
+  const int in = open(from.c_str(), O_RDONLY | O_CLOEXEC);
+  if (in < 0) fail("{} {}: cannot read back {}: {}", option, target, from, std::strerror(errno));
+  const int out = open(to.c_str(), O_WRONLY | O_CLOEXEC);
+  if (out < 0) {
+    const int e = errno;
+    close(in);
+    fail("{} {}: cannot be written: {}", option, target, std::strerror(e));
+  }
+  std::vector<char> buf(1 << 20);
+  int error = 0;
+  for (;;) {
+    const ssize_t n = read(in, buf.data(), buf.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      if (n < 0) error = errno;
+      break;
+    }
+    for (ssize_t done = 0; done < n && !error;) {
+      const ssize_t w = write(out, buf.data() + done, size_t(n - done));
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) error = w < 0 ? errno : ENOSPC;
+      else done += w;
+    }
+    if (error) break;
+  }
+  close(in);
+  if (close(out) != 0 && !error) error = errno;
+  if (error) fail("{} {}: write failed: {}", option, target, std::strerror(error));
+}
+
+}  // namespace
+
 void AtomicOutput::commit() {
   POSETALK_CHECK(!committed_);
-  if (std::rename(temp_.c_str(), target_.c_str()) != 0) {
-    fail("-o {}: cannot rename the finished file into place: {}", target_, std::strerror(errno));
+  if (device_) {
+    if (scratch_) {
+      copyInto(scratch_->path(), final_, option_, target_);
+      scratch_.reset();
+    }
+    committed_ = true;
+    return;
+  }
+  if (std::rename(temp_.c_str(), final_.c_str()) != 0) {
+    fail("{} {}: cannot rename the finished file into place: {}", option_, target_, std::strerror(errno));
   }
   committed_ = true;
   unregisterTemp(slot_);
@@ -144,14 +244,16 @@ void writeTemp(const AtomicOutput& out, const std::string& bytes) {
   FILE* f = std::fopen(out.temp().c_str(), "wb");
   if (!f) fail("{}: cannot be written: {}", out.target(), std::strerror(errno));
   const size_t wrote = std::fwrite(bytes.data(), 1, bytes.size(), f);
-  const bool ok = (std::fclose(f) == 0) && wrote == bytes.size();
-  if (!ok) fail("{}: write failed (disk full?)", out.target());
+  int error = wrote == bytes.size() ? 0 : errno;
+  if (std::fflush(f) != 0 && !error) error = errno;
+  if (std::fclose(f) != 0 && !error) error = errno;
+  if (error) fail("{}: write failed: {}", out.target(), std::strerror(error));
 }
 
 }  // namespace
 
 void writeFileAtomically(const std::string& path, const std::string& bytes) {
-  AtomicOutput out(path);
+  AtomicOutput out(path, "-o", OutputAccess::Sequential);
   writeTemp(out, bytes);
   out.commit();
 }
@@ -161,7 +263,7 @@ void replaceFilesTogether(const std::vector<std::pair<std::string, std::string>>
   std::vector<std::unique_ptr<AtomicOutput>> outs;
   try {
     for (const auto& [path, bytes] : files) {
-      outs.push_back(std::make_unique<AtomicOutput>(path));
+      outs.push_back(std::make_unique<AtomicOutput>(path, "-o", OutputAccess::Sequential));
       writeTemp(*outs.back(), bytes);
     }
     for (const std::string& path : stale) {

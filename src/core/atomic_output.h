@@ -7,6 +7,21 @@
 // rename is atomic on POSIX file systems); commit() renames it into place. If the writer throws, is destroyed uncommitted, or the process gets
 // SIGINT/SIGTERM/SIGHUP, the temporary file is removed. A SIGKILL leaves only a
 // hidden ".<name>.*.tmp" file, never a half-written file at the target path.
+//
+// What the target is decides how it is written:
+// - a new path or a regular file: temporary file + rename, as above;
+// - a symbolic link: followed (to any depth); the file it points to gets the
+//   temporary + rename treatment in its own folder, so the link survives and
+//   points at the new file;
+// - an existing character device or FIFO (-o /dev/null to time a run, a pipe
+//   to another program): written in place, never renamed over or removed, so
+//   /dev/null stays a device. A writer that only writes its bytes front to
+//   back (OutputAccess::Sequential) writes straight into it; one that seeks
+//   back or reads its own file again (MP4 with +faststart, OpenEXR, cairo's
+//   SVG) writes a scratch file in $TMPDIR whose bytes commit() copies into
+//   the device (OutputAccess::Seekable, the default);
+// - anything else (a folder, a socket, a block device) is refused, naming the
+//   option and the path.
 #pragma once
 
 #include <memory>
@@ -33,26 +48,42 @@ class TemporaryFile {
   int slot_ = -1;  // index in the signal-cleanup registry
 };
 
+// How the writer uses the file temp() names. Sequential: opened once and
+// written front to back (a device target is then written directly).
+// Seekable: the writer may seek, rewrite or read back what it wrote.
+enum class OutputAccess { Sequential, Seekable };
+
 class AtomicOutput {
  public:
-  // Checks that the target is not a folder, makes its folder if missing, and
+  // Checks what the target is (see above), makes its folder if missing, and
   // checks that it is writable (by creating the temporary file); throws Error
   // naming `option` (e.g. "-o") and the path otherwise. Folders it made are
   // removed again (when still empty) if the output is never committed.
-  AtomicOutput(const std::string& target, const std::string& option = "-o");
+  AtomicOutput(const std::string& target, const std::string& option = "-o",
+               OutputAccess how = OutputAccess::Seekable);
   ~AtomicOutput();
   AtomicOutput(const AtomicOutput&) = delete;
   AtomicOutput& operator=(const AtomicOutput&) = delete;
 
+  // The path as the user gave it (for messages).
   const std::string& target() const { return target_; }
+  // Where the writer writes: a temporary file, or the device itself.
   const std::string& temp() const { return temp_; }
+  // True when the target is a character device or a FIFO.
+  bool toDevice() const { return device_; }
+  // Renames the temporary file into place (or copies the scratch file into
+  // the device); throws Error naming the option and path if that fails.
   void commit();
 
  private:
   std::string target_;
+  std::string option_;
+  std::string final_;  // the file the target names, symbolic links followed
   std::string temp_;
+  std::unique_ptr<TemporaryFile> scratch_;  // a Seekable writer's file for a device
   std::vector<std::string> madeFolders_;  // innermost first
   int slot_ = -1;  // index in the signal-cleanup registry
+  bool device_ = false;
   bool committed_ = false;
 };
 
@@ -67,7 +98,7 @@ inline std::vector<std::string> makeFolders(const std::string& folder, const std
 }
 
 // Writes `bytes` to `path` through an AtomicOutput; throws Error naming the
-// path if the folder is unwritable or the disk fills.
+// path if the folder is unwritable or the disk fills ("No space left on device").
 void writeFileAtomically(const std::string& path, const std::string& bytes);
 
 // Replaces a set of files as one: every file of `files` (path, bytes) is

@@ -67,8 +67,16 @@ struct Mp4Writer::Impl {
   int64_t frames = 0, audioFrames = 0, audioPts = 0;
   bool finished = false;
 
+  // Seekable: the mov muxer seeks back to patch the mdat size, and +faststart
+  // then reads the whole file again to move the index (moov) in front of the
+  // media. A FIFO cannot seek (FFmpeg: "muxer does not support non seekable
+  // output"), and /dev/null pretends to while reading back nothing, so
+  // AtomicOutput gives a device or FIFO target (-o /dev/null to time a run) a
+  // scratch file in $TMPDIR and copies its bytes in at commit(). Dropping
+  // +faststart or writing a fragmented MP4 for such targets would make the
+  // bytes depend on where they go; the copy keeps them the same.
   Impl(const std::string& path, const Mp4WriterSettings& settings)
-      : s(settings), output(path) {}
+      : s(settings), output(path, "-o", OutputAccess::Seekable) {}
 
   ~Impl() {
     if (format && format->pb) avio_closep(&format->pb);
