@@ -9,6 +9,7 @@
 #include <set>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 #include "src/core/json_reader.h"
 
 namespace posetalk {
@@ -76,6 +77,7 @@ void applyOverride(json& root, const std::string& file, const std::string& assig
 // An image file as linear RGB (sRGB files are decoded; EXR/HDR are linear).
 std::vector<float> readImageLinear(const std::string& file, const std::string& key, const std::string& path,
                                    int& width, int& height) {
+  requireRegularFile(path, "image file", file + ": " + key);
   auto in = OIIO::ImageInput::open(path);
   if (!in) fail("{}: {}: cannot read image {} ({})", file, key, path, OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
@@ -141,7 +143,7 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
   if (path.empty()) {
     root = json::parse(kDefaultScene);
   } else {
-    if (!std::filesystem::is_regular_file(path)) fail("{}: no such scene file", path);
+    requireRegularFile(path, "scene file");
     root = parseJsonFile(path);
   }
   for (const std::string& o : overrides) applyOverride(root, file, o);

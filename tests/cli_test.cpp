@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <functional>
 #include <fstream>
 
 #include <OpenImageIO/imageio.h>
@@ -467,6 +468,113 @@ TEST(Render, BadMotionIsNamed) {
                                 "need a frame number"});
   expectCleanFailure(dir, out, {"render --motion " + quote(dir / "poses.csv") + " --scene " + quote(dir / "none.json") +
                                     " -o " + quote(out), "none.json: no such scene file"});
+}
+
+// Readers take regular files only: /dev/zero (endless) and a folder, given to
+// each, are one line naming the path within seconds, not a hang or bad_alloc.
+TEST(Inputs, DevicesAndFoldersAreOneLineForEveryReader) {
+  ScratchDir dir;
+  writePoses(dir / "poses.csv", 2);
+  fs::create_directories(dir / "folder");
+  const std::string video = dir / "v.mp4";
+  test::ffmpeg("-f lavfi -i testsrc=size=64x48:rate=25:duration=0.5 -f lavfi -i sine=duration=0.5 -c:v libx264 "
+               "-preset ultrafast -c:a aac -shortest " + quote(video));
+  const std::string out = dir / "out";
+  const std::string poses = quote(dir / "poses.csv");
+  struct Case {
+    std::string reader;
+    std::function<std::string(const std::string&)> args;  // posetalk's arguments for a bad input X
+    std::string named;                                     // the path the line names ("" = X)
+    bool landmarks = false;                                // X is $POSETALK_DLIB_LANDMARKS instead
+    bool zeroOnly = false;                                 // a folder here means something else
+  };
+  // Inputs found inside a folder are given as a link (to /dev/zero) or a folder of that name.
+  auto inside = [&](const std::string& folder, const std::string& name, const std::string& x) {
+    fs::remove_all(dir / folder);
+    fs::create_directories(dir / folder);
+    const std::string at = dir / folder + "/" + name;
+    if (x == "/dev/zero") fs::create_symlink(x, at);
+    else fs::create_directories(at);
+    return at;
+  };
+  const std::vector<Case> cases = {
+      {"pose CSV", [&](const std::string& x) { return "render --motion " + quote(x) + " -o " + quote(out + "/f.####.png"); }, "",
+       false, true},  // --motion FOLDER is a take: its poses.csv, next
+      {"pose CSV of a take", [&](const std::string& x) {
+         inside("take", "poses.csv", x);
+         return "render --motion " + quote(dir / "take") + " -o " + quote(out + "/f.####.png"); }, dir / "take/poses.csv"},
+      {"pose CSV (dataset import)", [&](const std::string& x) {
+         return "dataset import --video " + quote(video) + " --openface " + quote(x) + " --coeffs " + quote(dir / "c") +
+                " --speaker s --into " + quote(out + "/ds"); }, ""},
+      {"NPY (render --coeffs)", [&](const std::string& x) {
+         return "render --motion " + poses + " --coeffs " + quote(x) + " -o " + quote(out + "/f.####.png"); }, ""},
+      {"NPY (features --from)", [&](const std::string& x) {
+         return "features --from " + quote(x) + " --from-fps 50 -o " + quote(out + "/f.npy"); }, ""},
+      {"scene JSON", [&](const std::string& x) {
+         return "render --motion " + poses + " --scene " + quote(x) + " -o " + quote(out + "/f.####.png"); }, ""},
+      {"scene background image", [&](const std::string& x) {
+         return "render --motion " + poses + " -D " + quote("background=\"" + x + "\"") + " -o " + quote(out + "/f.####.png"); }, ""},
+      {"scene texture image", [&](const std::string& x) {
+         return "render --motion " + poses + " -D " + quote("material={\"texture\": \"" + x + "\"}") + " -o " +
+                quote(out + "/f.####.png"); }, ""},
+      {"model info", [&](const std::string& x) { return "model info " + quote(x); }, ""},
+      {"pose model", [&](const std::string& x) { return "predict --text Hi --pose-model " + quote(x) + " -o " + quote(out + "/take"); }, ""},
+      {"face model", [&](const std::string& x) { return "predict --text Hi --face-model " + quote(x) + " -o " + quote(out + "/take"); }, ""},
+      {"vid2vid model", [&](const std::string& x) {
+         return "synth --text Hi --vid2vid " + quote(x) + " -o " + quote(out + "/t.mp4"); }, ""},
+      {"speaker style", [&](const std::string& x) { return "dataset synth --style " + quote(x) + " -o " + quote(out + "/ds"); }, ""},
+      {"BFM .mat", [&](const std::string& x) { return "model import --bfm " + quote(x) + " -o " + quote(out + "/m.ptm"); }, ""},
+      {"ICT OBJ", [&](const std::string& x) {
+         inside("ict", "generic_neutral_mesh.obj", x);
+         return "model import --ict " + quote(dir / "ict") + " -o " + quote(out + "/m.ptm"); }, dir / "ict/generic_neutral_mesh.obj"},
+      {"figures CSV", [&](const std::string& x) {
+         inside("eval", "table2.csv", x);
+         return "figures --eval " + quote(dir / "eval") + " --out " + quote(out + "/fig"); }, dir / "eval/table2.csv"},
+      {"dlib landmarks", [&](const std::string&) { return "eval video --no-phones " + quote(video); }, "", true},
+  };
+  for (const std::string& x : {std::string("/dev/zero"), dir / "folder"}) {
+    const bool zero = x == "/dev/zero";
+    for (const Case& c : cases) {
+      if (c.zeroOnly && !zero) continue;
+      const std::string args = c.args(x);
+      const std::string env = c.landmarks ? "POSETALK_DLIB_LANDMARKS=" + quote(x) + " " : "";
+      const std::string named = c.named.empty() ? x : c.named;
+      const auto r = test::run(env + "timeout 10 " + quote(POSETALK_BIN) + " -q " + args);
+      EXPECT_EQ(r.exitCode, 1) << c.reader << " (" << x << "): " << args << "\n" << r.err;
+      ASSERT_EQ(r.errLines().size(), 1u) << c.reader << " (" << x << "): " << r.err;
+      const std::string what = zero ? ": is a character device (not a regular file), expected " : ": is a folder, expected ";
+      EXPECT_NE(r.err.find(named + what), std::string::npos) << c.reader << ": " << r.err;
+      EXPECT_FALSE(fs::exists(out)) << c.reader << " left " << out;
+    }
+  }
+}
+
+// An NPY whose header promises more than the file holds, or a shape that is
+// not whole numbers, is one line naming it before anything is allocated.
+TEST(Inputs, AbsurdNpyShapesAreOneLine) {
+  ScratchDir dir;
+  writePoses(dir / "poses.csv", 2);
+  for (const char* shape : {"(2576980378, 0)", "(-43, 70)", "(99999999999999999999, 3)", "(2576980378, 70)"}) {
+    std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': " + std::string(shape) + ", }";
+    while ((10 + header.size() + 1) % 64 != 0) header += ' ';
+    header += '\n';
+    std::string bytes("\x93NUMPY\x01\x00", 8);
+    bytes += char(header.size() & 0xff);
+    bytes += char(header.size() >> 8);
+    bytes += header + std::string(2 * 70 * 4, '\0');
+    const std::string npy = dir / "absurd.npy";
+    std::ofstream(npy, std::ios::binary | std::ios::trunc) << bytes;
+    for (const std::string& args : {"render --motion " + quote(dir / "poses.csv") + " --coeffs " + quote(npy) + " -o " + quote(dir / "f.####.png"),
+                                   "features --from " + quote(npy) + " --from-fps 50 -o " + quote(dir / "f.npy")}) {
+      const auto r = test::run("timeout 10 " + quote(POSETALK_BIN) + " " + args);
+      EXPECT_EQ(r.exitCode, 1) << shape << ": " << args << "\n" << r.err;
+      ASSERT_EQ(r.errLines().size(), 1u) << r.err;
+      EXPECT_NE(r.err.find(npy + ": its header"), std::string::npos) << r.err;
+      for (const char* library : {"stoull", "_M_default_append", "bad_alloc", "vector"}) {
+        EXPECT_EQ(r.err.find(library), std::string::npos) << r.err;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // src/core: AtomicOutput's rule for what a target is (regular file or new
 // path: temporary + rename; symbolic link: followed; character device or
-// FIFO: written in place and left a device; anything else refused).
+// FIFO: written in place and left a device; anything else refused), and the
+// rule for inputs (regular files only; an NPY's shape checked against the
+// file's size before anything is allocated).
 #include <gtest/gtest.h>
 #include <fcntl.h>
 #include <sys/socket.h>
@@ -16,6 +18,8 @@
 
 #include "src/core/atomic_output.h"
 #include "src/core/error.h"
+#include "src/core/input_file.h"
+#include "src/core/npy.h"
 #include "tests/test_support.h"
 
 namespace posetalk {
@@ -216,6 +220,114 @@ TEST(AtomicOutput, ARegularFileIsReplacedOnlyOnCommit) {
     EXPECT_TRUE(fs::is_directory(dir / "a/b"));
   }
   EXPECT_FALSE(fs::exists(dir / "a"));
+}
+
+}  // namespace
+}  // namespace posetalk
+
+// --- inputs: regular files only, and NPY shapes checked before allocating ---------------
+
+namespace posetalk {
+namespace {
+
+TEST(InputFile, NamesWhatThePathIsInstead) {
+  ScratchDir dir;
+  std::ofstream(dir / "ok.csv") << "12345";
+  EXPECT_EQ(requireRegularFile(dir / "ok.csv", "pose CSV"), 5u);
+  fs::create_symlink(dir / "ok.csv", dir / "link.csv");
+  EXPECT_EQ(requireRegularFile(dir / "link.csv", "pose CSV"), 5u);  // links are followed
+  EXPECT_EQ(readRegularFile(dir / "link.csv"), "12345");
+  fs::create_directories(dir / "folder");
+  ASSERT_EQ(mkfifo((dir / "fifo").c_str(), 0644), 0);
+  fs::create_symlink("/dev/zero", dir / "zero.csv");
+  struct Case {
+    std::string path, words;
+  };
+  for (const Case& c : std::vector<Case>{
+           {dir / "none.csv", dir / "none.csv: no such pose CSV"},
+           {dir / "ok.csv/x", dir / "ok.csv/x: no such pose CSV"},
+           {dir / "folder", dir / "folder: is a folder, expected a pose CSV"},
+           {dir / "fifo", dir / "fifo: is a FIFO (not a regular file), expected a pose CSV"},
+           {"/dev/zero", "/dev/zero: is a character device (not a regular file), expected a pose CSV"},
+           {dir / "zero.csv", dir / "zero.csv: is a character device"},
+       }) {
+    const std::string e = errorOf([&] { requireRegularFile(c.path, "pose CSV"); });
+    EXPECT_NE(e.find(c.words), std::string::npos) << e;
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+  }
+  EXPECT_EQ(errorOf([&] { readRegularFile(dir / "fifo", "OBJ file"); }), dir / "fifo: is a FIFO (not a regular file), expected an OBJ file");
+  EXPECT_EQ(errorOf([&] { requireRegularFile("/dev/zero", "speaker style file", "--style"); }),
+            "--style /dev/zero: is a character device (not a regular file), expected a speaker style file");
+  EXPECT_EQ(errorOf([&] { requireRegularFile(dir / "folder", "image file", "s.json: background"); }),
+            "s.json: background: " + dir / "folder" + ": is a folder, expected an image file");
+}
+
+// A .npy file with this header text (padded as numpy pads it) and these data bytes.
+std::string npyWithHeader(const std::string& dict, const std::string& data) {
+  std::string header = dict;
+  while ((10 + header.size() + 1) % 64 != 0) header += ' ';
+  header += '\n';
+  std::string b("\x93NUMPY\x01\x00", 8);
+  b += char(header.size() & 0xff);
+  b += char(header.size() >> 8);
+  return b + header + data;
+}
+
+TEST(Npy, ReadsWhatItWrites) {
+  ScratchDir dir;
+  const std::vector<float> v = {1, 2, 3, 4, 5, 6};
+  writeNpy(dir / "a.npy", v.data(), {2, 3});
+  NpyArray a = readNpy(dir / "a.npy");
+  EXPECT_EQ(a.shape, (std::vector<size_t>{2, 3}));
+  EXPECT_EQ(a.data, v);
+  writeNpy(dir / "b.npy", v.data(), {6});
+  EXPECT_EQ(readNpy(dir / "b.npy").shape, (std::vector<size_t>{6}));
+  const std::string four(reinterpret_cast<const char*>(v.data()), 4);
+  std::ofstream(dir / "s.npy", std::ios::binary) << npyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': (), }", four);
+  EXPECT_EQ(readNpy(dir / "s.npy").data, std::vector<float>{1});
+  std::ofstream(dir / "sp.npy", std::ios::binary)
+      << npyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': ( 1 , 1 , ), }", four);
+  EXPECT_EQ(readNpy(dir / "sp.npy").shape, (std::vector<size_t>{1, 1}));
+}
+
+TEST(Npy, AbsurdShapesAreOneLineBeforeAnythingIsAllocated) {
+  ScratchDir dir;
+  const std::string twoFloats(8, '\0');
+  struct Case {
+    std::string shape, words;
+  };
+  for (const Case& c : std::vector<Case>{
+           {"(2576980378, 0)", "its header's shape (2576980378, 0) holds no values"},
+           {"(-43, 70)", "its header's shape (-43, 70) is not a list of whole numbers"},
+           {"(99999999999999999999, 3)", "its header promises more than 18446744073709551615 values (shape (99999999999999999999, 3)) but the file holds 2"},
+           {"(4294967296, 4294967296, 2)", "its header promises more than 18446744073709551615 values"},
+           {"(1000000, 70)", "its header promises 70000000 values but the file holds 2"},
+           {"(3,)", "its header promises 3 values but the file holds 2"},
+           {"(2.5, 3)", "is not a list of whole numbers"},
+           {"(, 3)", "is not a list of whole numbers"},
+           {"(0x10,)", "is not a list of whole numbers"},
+       }) {
+    const std::string path = dir / "bad.npy";
+    std::ofstream(path, std::ios::binary | std::ios::trunc)
+        << npyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': " + c.shape + ", }", twoFloats);
+    const std::string e = errorOf([&] { readNpy(path); });
+    EXPECT_EQ(e.rfind(path + ": ", 0), 0u) << e;
+    EXPECT_NE(e.find(c.words), std::string::npos) << c.shape << ": " << e;
+  }
+  // A header longer than numpy itself reads.
+  std::ofstream(dir / "long.npy", std::ios::binary)
+      << npyWithHeader("{'descr': '<f4', 'fortran_order': False, 'shape': (2,), " + std::string(20000, ' ') + "}", twoFloats);
+  EXPECT_NE(errorOf([&] { readNpy(dir / "long.npy"); }).find("header is 20"), std::string::npos);
+}
+
+TEST(Npy, DevicesFifosAndFoldersAreOneLine) {
+  ScratchDir dir;
+  ASSERT_EQ(mkfifo((dir / "fifo.npy").c_str(), 0644), 0);  // no writer: opening it would wait forever
+  fs::create_directories(dir / "folder.npy");
+  EXPECT_EQ(errorOf([&] { readNpy("/dev/zero"); }), "/dev/zero: is a character device (not a regular file), expected a .npy file");
+  EXPECT_EQ(errorOf([&] { readNpy(dir / "fifo.npy"); }), dir / "fifo.npy: is a FIFO (not a regular file), expected a .npy file");
+  EXPECT_EQ(errorOf([&] { readNpy(dir / "folder.npy"); }), dir / "folder.npy: is a folder, expected a .npy file");
+  EXPECT_EQ(errorOf([&] { readNpy(dir / "none.npy"); }), dir / "none.npy: no such .npy file");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <fstream>
 
 #include "src/core/torch_support.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 namespace {
@@ -346,7 +347,7 @@ struct Vid2VidGenerator::Impl {
 Vid2VidGenerator::Vid2VidGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
   Impl& d = *impl_;
   d.path = path;
-  if (!std::filesystem::is_regular_file(path)) fail("{}: no such vid2vid model", path);
+  requireRegularFile(path, "vid2vid model");
   std::string first;
   {
     std::ifstream f(path, std::ios::binary);

@@ -9,6 +9,7 @@
 #include <fmt/ranges.h>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 #include "src/core/model_header.h"
 #include "src/face/model_file.h"
 
@@ -154,6 +155,7 @@ std::string describeModelFile(const std::string& path) {
   struct stat st {};
   if (stat(path.c_str(), &st) != 0) fail("{}: no such file", path);
   if (S_ISDIR(st.st_mode)) fail("{}: is a folder, expected a posetalk model file (.ptm, .pose, .face, .v2v)", path);
+  requireRegularFile(path, "posetalk model file");
   char head[8] = {};
   {
     std::ifstream f(path, std::ios::binary);

@@ -3,10 +3,12 @@
 #include <filesystem>
 #include <fstream>
 
+#include "src/core/input_file.h"
+
 namespace posetalk {
 
 json parseJsonFile(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) fail("{}: no such file", path);
+  requireRegularFile(path);
   std::ifstream f(path);
   try {
     return json::parse(f);

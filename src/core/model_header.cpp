@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 
@@ -20,7 +21,7 @@ std::string modelFileMagic(const std::string& path) {
 }
 
 ModelHeader readModelHeader(const std::string& path, const char* magic, const char* what) {
-  if (!std::filesystem::is_regular_file(path)) fail("{}: no such {} file", path, what);
+  requireRegularFile(path, std::string(what) + " file");
   std::ifstream f(path, std::ios::binary);
   ModelHeader h;
   std::string header;

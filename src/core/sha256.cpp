@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 namespace {
@@ -86,6 +87,7 @@ std::string sha256Hex(const std::string& bytes) {
 }
 
 std::string sha256File(const std::string& path) {
+  requireRegularFile(path);
   FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) fail("{}: cannot be read: {}", path, std::strerror(errno));
   Sha256 s;

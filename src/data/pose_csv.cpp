@@ -9,10 +9,12 @@
 #include "src/core/atomic_output.h"
 #include "src/core/csv.h"
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 
 PoseSequence readPoseCsv(const std::string& path) {
+  requireRegularFile(path, "pose CSV");
   std::ifstream f(path);
   if (!f) fail("{}: no such file", path);
   std::string line;

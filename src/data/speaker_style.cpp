@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 #include "src/core/json_reader.h"
 
 namespace posetalk {
@@ -97,7 +98,7 @@ SpeakerStyle parseSpeakerStyle(const std::string& text, const std::string& file,
 }
 
 SpeakerStyle readSpeakerStyle(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) fail("--style {}: no such file", path);
+  requireRegularFile(path, "speaker style file", "--style");
   std::ifstream f(path);
   std::stringstream text;
   text << f.rdbuf();

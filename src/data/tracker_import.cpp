@@ -10,6 +10,7 @@
 #include "src/audio/phonetic_features.h"
 #include "src/audio/speech_features.h"
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 #include "src/data/pose_csv.h"
 #include "src/face/mat_reader.h"
 
@@ -77,6 +78,7 @@ void appendMat(FaceCoefficients& c, const std::string& file) {
 }
 
 std::vector<float> readTextVector(const std::string& file) {
+  requireRegularFile(file, "text file of coefficients");
   std::ifstream f(file);
   std::vector<float> v;
   std::string token;

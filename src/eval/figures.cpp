@@ -17,6 +17,7 @@
 #include "src/core/atomic_output.h"
 #include "src/core/csv.h"
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 namespace {
@@ -30,6 +31,7 @@ namespace fs = std::filesystem;
 class Table {
  public:
   explicit Table(const std::string& path) : path_(path) {
+    requireRegularFile(path, "CSV file");
     std::ifstream f(path);
     if (!f) fail("{}: cannot be read", path);
     std::string line;

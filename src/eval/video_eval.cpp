@@ -25,6 +25,7 @@
 
 #include "src/audio/audio_decoder.h"
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 #include "src/core/progress.h"
 #include "src/face/head_pose.h"
 #include "src/video/video_reader.h"
@@ -264,6 +265,7 @@ FaceLandmarker::FaceLandmarker(const std::string& modelPath) : impl_(std::make_u
   const bool fromEnv = std::getenv(kLandmarkEnv) && modelPath == std::getenv(kLandmarkEnv);
   const std::string named = fromEnv ? fmt::format("{} (${})", modelPath, kLandmarkEnv) : modelPath;
   std::error_code ec;
+  if (std::filesystem::exists(modelPath, ec)) requireRegularFile(modelPath, "dlib shape predictor (.dat file)");
   if (!std::filesystem::is_regular_file(modelPath, ec)) {
     fail("{}: no such dlib 68-point shape predictor (install libdlib-data, or set ${} to the .dat file)", named,
          kLandmarkEnv);

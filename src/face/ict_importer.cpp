@@ -11,6 +11,7 @@
 #include <unordered_map>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 #include "src/core/sha256.h"
 #include "src/face/obj_reader.h"
 
@@ -56,6 +57,7 @@ std::vector<std::string> expressionNames(const std::string& folder) {
   std::vector<std::string> names;
   const std::string index = folder + "/vertex_indices.json";
   if (fs::exists(index)) {
+    requireRegularFile(index, "JSON file");
     std::ifstream f(index);
     try {
       nlohmann::json j = nlohmann::json::parse(f);

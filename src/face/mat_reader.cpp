@@ -5,11 +5,12 @@
 #include <filesystem>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 
 MatReader::MatReader(const std::string& path) : path_(path) {
-  if (!std::filesystem::is_regular_file(path)) fail("{}: no such file", path);
+  requireRegularFile(path);
   mat_ = Mat_Open(path.c_str(), MAT_ACC_RDONLY);
   if (!mat_) fail("{}: not a MATLAB .mat file libmatio can read", path);
 }

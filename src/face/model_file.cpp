@@ -10,6 +10,7 @@
 
 #include "src/core/atomic_output.h"
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 namespace {
@@ -147,6 +148,7 @@ MorphableModel loadModel(const std::string& path) {
   struct stat st {};
   if (stat(path.c_str(), &st) != 0) fail("{}: no such model file", path);
   if (S_ISDIR(st.st_mode)) fail("{}: is a folder, expected a .ptm model file", path);
+  requireRegularFile(path, "model file");
   std::ifstream f(path, std::ios::binary);
   std::string b(size_t(st.st_size), '\0');
   if (!f.read(b.data(), std::streamsize(b.size()))) fail("{}: cannot be read", path);

@@ -6,10 +6,12 @@
 #include <sstream>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 
 ObjMesh readObj(const std::string& path, bool positionsOnly) {
+  requireRegularFile(path, "OBJ file");
   std::ifstream f(path, std::ios::binary);
   if (!f) fail("{}: cannot be opened", path);
   std::string text((std::istreambuf_iterator<char>(f)), {});
