@@ -48,7 +48,7 @@ const char* kDefaultScene = R"json({
 
 void applyOverride(json& root, const std::string& file, const std::string& assignment) {
   const size_t eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0) fail("-D {}: expected key=value, e.g. -D camera.width=256", assignment);
+  if (eq == std::string::npos || eq == 0) failUsage("-D {}: expected key=value, e.g. -D camera.width=256", assignment);
   const std::string path = assignment.substr(0, eq), text = assignment.substr(eq + 1);
   json value;
   try {
@@ -61,13 +61,13 @@ void applyOverride(json& root, const std::string& file, const std::string& assig
   while (true) {
     const size_t dot = path.find('.', start);
     const std::string part = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (part.empty()) fail("-D {}: empty key", assignment);
+    if (part.empty()) failUsage("-D {}: empty key", assignment);
     if (dot == std::string::npos) {
       (*at)[part] = value;
       return;
     }
     if (!at->contains(part) || !(*at)[part].is_object()) {
-      fail("-D {}: {} has no {} (see the keys of {})", assignment, file, path.substr(0, dot), file);
+      failUsage("-D {}: {} has no {} (see the keys of {})", assignment, file, path.substr(0, dot), file);
     }
     at = &(*at)[part];
     start = dot + 1;

@@ -6,7 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <cstring>
 #include <tuple>
+
+#include <nlohmann/json.hpp>
 
 #include "src/core/error.h"
 #include "src/face/head_pose.h"
@@ -131,6 +134,64 @@ TEST(ModelFile, TruncatedDamagedOrForeignFilesAreErrors) {
   expectError(dir / "newer.ptm", "version 99");
   expectError(dir / "obj.ptm", "not a posetalk model file");
   expectError(dir / "none.ptm", "no such model file");
+}
+
+// A .ptm whose checksum is right but whose header asks for absurd sizes, or
+// whose shape is NaN: one line naming the file, nothing allocated for it.
+TEST(ModelFile, AbsurdCountsWithAValidChecksumAreErrors) {
+  ScratchDir dir;
+  saveModel(tinyModel(), dir / "m.ptm");
+  const std::string bytes = test::readFile(dir / "m.ptm");
+  uint32_t jsonBytes = 0;
+  std::memcpy(&jsonBytes, bytes.data() + 12, 4);
+  const size_t arrays = (16 + size_t(jsonBytes) + 15) / 16 * 16;
+  const nlohmann::json meta = nlohmann::json::parse(bytes.substr(16, jsonBytes));
+  // The file again with other metadata (and the arrays as they were), checksummed as saveModel does.
+  auto rewrite = [&](const nlohmann::json& m, const std::string& name, const std::string& body) {
+    const std::string text = m.dump();
+    std::string b = bytes.substr(0, 12);
+    const auto n = uint32_t(text.size());
+    b.append(reinterpret_cast<const char*>(&n), 4);
+    b += text;
+    b.resize((b.size() + 15) / 16 * 16, '\0');
+    b += body;
+    uint64_t h = 1469598103934665603ull;
+    for (char c : b) h = (h ^ uint8_t(c)) * 1099511628211ull;
+    b.append(reinterpret_cast<const char*>(&h), 8);
+    std::ofstream(dir / name, std::ios::binary) << b;
+    return std::string(dir / name);
+  };
+  const std::string body = bytes.substr(arrays, bytes.size() - 8 - arrays);
+  auto withArray = [&](const std::string& array, const nlohmann::json& count) {
+    nlohmann::json m = meta;
+    for (auto& a : m["arrays"]) {
+      if (a["name"] == array) a["count"] = count;
+    }
+    return m;
+  };
+  nlohmann::json huge = meta;
+  huge["vertices"] = 1e12;
+  std::vector<std::pair<std::string, std::string>> cases = {
+      {rewrite(huge, "vertices.ptm", body), "the vertex count"},
+      {rewrite(withArray("triangles", -1), "triangles.ptm", body), "an array's length"},
+      {rewrite(withArray("materials", uint64_t(-1)), "materials.ptm", body), "an array's length"},
+  };
+  // The mean shape NaN: the first array's first float.
+  std::string nanBody = body;
+  const float nan = std::nanf("");
+  std::memcpy(nanBody.data(), &nan, 4);
+  ASSERT_EQ(meta["arrays"][0]["name"], "mean");
+  cases.push_back({rewrite(meta, "nan.ptm", nanBody), "NaN"});
+  for (const auto& [path, words] : cases) {
+    try {
+      loadModel(path);
+      ADD_FAILURE() << path << " loaded";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      EXPECT_LT(std::string(e.what()).size(), 300u) << e.what();
+    }
+  }
 }
 
 TEST(ObjReader, ReadsPolygonsInEveryIndexForm) {

@@ -186,6 +186,31 @@ TEST(PoseGan, DamagedModelFilesAreClearErrors) {
       << message(dir / "cut.pose");
   EXPECT_NE(message(dir / "text.pose").find("not a posetalk pose model"), std::string::npos);
   EXPECT_NE(message(dir / "none.pose").find("no such pose model file"), std::string::npos);
+  // Bytes flipped all over the weights: each file loads and generates finite
+  // poses, or is one posetalk Error; never a library's exception, never NaN.
+  const DatasetInfo info = readDataset(dataset());
+  const DatasetSpeaker& ada = *info.speaker("ada");
+  const NpyArray features = readClip(dataset(), info, ada, ada.clips[0]).features;
+  const size_t weights = bytes.find('\n', bytes.find('\n') + 1) + 1;
+  int errors = 0;
+  for (int k = 0; k < 24; ++k) {
+    std::string damaged = bytes;
+    for (int j = 0; j < 8; ++j) damaged[weights + (size_t(k) * 7919 + size_t(j) * 104729) % (bytes.size() - weights)] ^= 0xff;
+    const std::string path = dir / ("flip" + std::to_string(k) + ".pose");
+    std::ofstream(path, std::ios::binary) << damaged;
+    try {
+      const PoseGenerator g(path);
+      for (const HeadPose& p : g.generate(features, "ada")) {
+        for (float v : toArray(p)) ASSERT_TRUE(std::isfinite(v)) << path;
+      }
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+      ++errors;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << path << ": " << e.what();
+    }
+  }
+  std::printf("%d of 24 damaged pose models refused\n", errors);
 }
 
 // A training killed with SIGKILL resumes from its checkpoint and ends with

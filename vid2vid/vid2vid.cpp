@@ -15,6 +15,12 @@
 namespace posetalk {
 namespace {
 
+// LibTorch's messages run to many lines of C++ context: the first, elided.
+std::string firstLine(const std::string& what) {
+  std::string line = what.substr(0, what.find('\n'));
+  return line.size() > 160 ? line.substr(0, 157) + "..." : line;
+}
+
 namespace nn = torch::nn;
 namespace F = torch::nn::functional;
 
@@ -381,7 +387,7 @@ Vid2VidGenerator::Vid2VidGenerator(const std::string& path) : impl_(std::make_un
   } else {
     try {
       d.script = torch::jit::load(path);
-    } catch (const c10::Error&) {
+    } catch (const std::exception&) {
       fail("{}: neither a posetalk vid2vid model nor a TorchScript module", path);
     }
     d.script.eval();
@@ -402,7 +408,7 @@ void Vid2VidGenerator::check(int width, int height) {
   try {
     impl_->run(torch::zeros({1, 3, height, width}));
   } catch (const c10::Error& e) {
-    fail("{}: cannot make a {}x{} frame: {}", impl_->path, width, height, e.what_without_backtrace());
+    fail("{}: cannot make a {}x{} frame: {}", impl_->path, width, height, firstLine(e.what_without_backtrace()));
   }
   reset();
 }
@@ -412,7 +418,7 @@ void Vid2VidGenerator::next(const uint8_t* render, int width, int height, std::v
   try {
     toRgb8(impl_->run(toTensor(render, width, height).unsqueeze(0))[0], out);
   } catch (const c10::Error& e) {
-    fail("{}: {}", impl_->path, e.what_without_backtrace());
+    fail("{}: {}", impl_->path, firstLine(e.what_without_backtrace()));
   }
 }
 

@@ -1,4 +1,5 @@
 // posetalk render: a pose + coefficient sequence -> ray-traced frames on disk.
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <regex>
@@ -21,7 +22,7 @@ namespace fs = std::filesystem;
 // "frame.####.png" or "frame.%04d.png" with frame number n.
 std::string framePath(const std::string& pattern, int64_t n) {
   std::smatch m;
-  static const std::regex hashes("#+"), printfStyle("%0?([0-9]*)d");
+  static const std::regex hashes("#+"), printfStyle("%0?([0-9]{0,2})d");
   char digits[32];
   if (std::regex_search(pattern, m, hashes)) {
     std::snprintf(digits, sizeof digits, "%0*lld", int(m.length(0)), static_cast<long long>(n));
@@ -97,17 +98,26 @@ void addRenderCommand(CLI::App& app) {
       if (int64_t(coeffs.rows()) != frames) {
         fail("{}: {} rows of coefficients but {} has {} poses", coeffsPath, coeffs.rows(), posesPath, frames);
       }
+      // Coefficients are a few units at most (N(0, 1) identities, 0..1
+      // expressions); NaN or 1e30 would render a frame with no head.
+      for (size_t i = 0; i < coeffs.data.size(); ++i) {
+        if (!std::isfinite(coeffs.data[i]) || std::abs(coeffs.data[i]) > 1e3f) {
+          fail("{}: row {} holds {}, expected finite coefficients within +-1000", coeffsPath, i / want + 1,
+               coeffs.data[i]);
+        }
+      }
     }
     int64_t first = 1, last = frames;
     if (!o->frames.empty()) {
       std::smatch m;
       if (!std::regex_match(o->frames, m, std::regex(R"((\d+)(?:-(\d+))?)"))) {
-        fail("--frames {}: expected a frame or a range such as 1-300", o->frames);
+        failUsage("--frames {}: expected a frame or a range such as 1-300", o->frames);
       }
+      if (m[1].length() > 18 || m[2].length() > 18) failUsage("--frames {}: the motion has frames 1-{}", o->frames, frames);
       first = std::stoll(m[1].str());
       last = m[2].matched ? std::stoll(m[2].str()) : first;
       if (first < 1 || last > frames || first > last) {
-        fail("--frames {}: the motion has frames 1-{}", o->frames, frames);
+        failUsage("--frames {}: the motion has frames 1-{}", o->frames, frames);
       }
     }
     if (last > first && framePath(o->output, 1) == o->output) {

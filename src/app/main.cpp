@@ -5,7 +5,9 @@
 // nonzero exit: 1 for bad input or a failed run, 2 for bad usage.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <string>
 
@@ -42,6 +44,32 @@ std::string oneLine(std::string s) {
   return s;
 }
 
+// Every number option: finite (CLI11 reads "nan" and "inf" as doubles,
+// and they slip past a range check such as minutes > 0), and no sign on an
+// unsigned one (CLI11 wraps --seed -1 to 2^64 - 1).
+void checkNumbers(CLI::App& app) {
+  for (CLI::Option* o : app.get_options()) {
+    const std::string type = o->get_type_name();
+    if (type.rfind("FLOAT", 0) == 0) {
+      o->check(CLI::Validator(
+          [](std::string& v) {
+            char* end = nullptr;
+            const double x = std::strtod(v.c_str(), &end);
+            return end != v.c_str() && *end == '\0' && !std::isfinite(x) ? std::string("expected a finite number")
+                                                                            : std::string();
+          },
+          "", "finite"));
+    } else if (type.rfind("UINT", 0) == 0) {
+      o->check(CLI::Validator(
+          [](std::string& v) {
+            return v.find('-') != std::string::npos ? std::string("expected a whole number, 0 or more") : std::string();
+          },
+          "", "unsigned"));
+    }
+  }
+  for (CLI::App* sub : app.get_subcommands({})) checkNumbers(*sub);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -69,10 +97,29 @@ int main(int argc, char** argv) {
   addFeaturesCommand(app);
   addMuxCommand(app);
   addCommandGroups(app);
+  checkNumbers(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    // "posetalk bogus": CLI11 says only that a subcommand is required.
+    const std::vector<std::string> rest = app.remaining();
+    if (app.get_subcommands().empty() && !rest.empty() && rest.front().rfind("-", 0) != 0) {
+      std::string names;
+      for (const CLI::App* c : app.get_subcommands({})) names += (names.empty() ? "" : ", ") + c->get_name();
+      std::fprintf(stderr, "posetalk: error: %s: not a posetalk command (the commands: %s)\n",
+                   oneLine(rest.front()).c_str(), names.c_str());
+      return 2;
+    }
+    if (app.get_subcommands().empty() && rest.empty()) {
+      std::string names;
+      for (const CLI::App* c : app.get_subcommands({})) names += (names.empty() ? "" : ", ") + c->get_name();
+      std::fprintf(stderr, "posetalk: error: give a command: %s (posetalk --help says more)\n", names.c_str());
+      return 2;
+    }
+    std::fprintf(stderr, "%s: error: %s\n", commandName(app).c_str(), oneLine(e.what()).c_str());
+    return 2;
+  } catch (const UsageError& e) {
     std::fprintf(stderr, "%s: error: %s\n", commandName(app).c_str(), oneLine(e.what()).c_str());
     return 2;
   } catch (const Error& e) {

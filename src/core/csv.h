@@ -30,4 +30,22 @@ inline bool parseCsvNumber(const std::string& cell, double& value) {
   return !cell.empty() && *end == '\0' && std::isfinite(value);
 }
 
+// A cell for an error message: control and non-ASCII bytes as \xNN, elided
+// past 40 characters (a binary file read as CSV must not reach the terminal raw).
+inline std::string printableCell(const std::string& cell) {
+  std::string out;
+  static const char* hex = "0123456789abcdef";
+  for (size_t i = 0; i < cell.size() && out.size() < 40; ++i) {
+    const auto c = static_cast<unsigned char>(cell[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      out += char(c);
+    } else {
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    }
+  }
+  return out.size() >= 40 ? out + "..." : out;
+}
+
 }  // namespace posetalk

@@ -17,10 +17,25 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& message) : std::runtime_error(message) {}
 };
 
+// An option's value is malformed or out of its range ("--crf 99", "--frames
+// 5-x", "-D camera"): bad usage, which exits 2 as CLI11's own usage errors
+// do; a file an option names that is missing or malformed is bad input (an
+// Error, exit 1).
+class UsageError : public Error {
+ public:
+  using Error::Error;
+};
+
 // Throws an Error whose message is "<subject>: <what is wrong>".
 template <typename... Args>
 [[noreturn]] void fail(fmt::format_string<Args...> format, Args&&... args) {
   throw Error(fmt::format(format, std::forward<Args>(args)...));
+}
+
+// Throws a UsageError: "<option> <value>: <what was expected>".
+template <typename... Args>
+[[noreturn]] void failUsage(fmt::format_string<Args...> format, Args&&... args) {
+  throw UsageError(fmt::format(format, std::forward<Args>(args)...));
 }
 
 }  // namespace posetalk

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <exception>
 #include <set>
 #include <string>
@@ -21,6 +22,15 @@ using nlohmann::json;
 
 // Parses a JSON file; a missing file or a syntax error is one clear line.
 json parseJsonFile(const std::string& path);
+// Parses JSON text; a syntax error (or a number too large for a double) is
+// an Error "<where>: not valid JSON (<what and where in the text>)".
+json parseJsonText(const std::string& text, const std::string& where);
+// nlohmann's message without its "[json.exception.parse_error.101] " prefix,
+// elided to a readable length.
+std::string jsonProblem(const json::exception& e);
+// A value for an error message: its JSON, elided past `limit` characters
+// (a model file's arrays run to thousands).
+std::string shortJson(const json& v, size_t limit = 60);
 
 // Walks a JSON object recording the dotted path, so errors say which key.
 class JsonReader {
@@ -49,7 +59,7 @@ class JsonReader {
     used_.insert(k);
     const json& v = at(k);
     if (!v.is_number() || v.get<double>() < lo || v.get<double>() > hi) {
-      fail("{}: {}: expected a number from {} to {}, got {}", file_, key(k), lo, hi, v.dump());
+      fail("{}: {}: expected a number from {} to {}, got {}", file_, key(k), lo, hi, shortJson(v));
     }
     return v.get<double>();
   }
@@ -57,28 +67,29 @@ class JsonReader {
     used_.insert(k);
     const json& v = at(k);
     if (!v.is_number_integer() || v.get<long long>() < lo || v.get<long long>() > hi) {
-      fail("{}: {}: expected an integer from {} to {}, got {}", file_, key(k), lo, hi, v.dump());
+      fail("{}: {}: expected an integer from {} to {}, got {}", file_, key(k), lo, hi, shortJson(v));
     }
     return v.get<int>();
   }
   bool boolean(const std::string& k) {
     used_.insert(k);
     const json& v = at(k);
-    if (!v.is_boolean()) fail("{}: {}: expected true or false, got {}", file_, key(k), v.dump());
+    if (!v.is_boolean()) fail("{}: {}: expected true or false, got {}", file_, key(k), shortJson(v));
     return v.get<bool>();
   }
   std::string string(const std::string& k) {
     used_.insert(k);
     const json& v = at(k);
-    if (!v.is_string()) fail("{}: {}: expected a string, got {}", file_, key(k), v.dump());
+    if (!v.is_string()) fail("{}: {}: expected a string, got {}", file_, key(k), shortJson(v));
     return v.get<std::string>();
   }
   std::vector<float> numbers(const std::string& k, size_t count) {
     used_.insert(k);
     const json& v = at(k);
     bool ok = v.is_array() && v.size() == count;
-    for (size_t i = 0; ok && i < count; ++i) ok = v[i].is_number();
-    if (!ok) fail("{}: {}: expected an array of {} numbers, got {}", file_, key(k), count, v.dump());
+    // Finite as floats too: 1e39 is a double but inf as a float.
+    for (size_t i = 0; ok && i < count; ++i) ok = v[i].is_number() && std::abs(v[i].get<double>()) <= 3.4e38;
+    if (!ok) fail("{}: {}: expected an array of {} finite numbers, got {}", file_, key(k), count, shortJson(v));
     std::vector<float> out;
     for (const auto& x : v) out.push_back(x.get<float>());
     return out;

@@ -29,7 +29,7 @@ ModelHeader readModelHeader(const std::string& path, const char* magic, const ch
   if (!std::getline(f, header)) fail("{}: truncated {} (no configuration)", path, what);
   try {
     h.config = json::parse(header);
-  } catch (const json::parse_error&) {
+  } catch (const json::exception&) {
     fail("{}: damaged {} (its configuration is not valid JSON)", path, what);
   }
   if (!h.config.is_object()) fail("{}: damaged {} (its configuration is not a JSON object)", path, what);

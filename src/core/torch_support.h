@@ -53,7 +53,7 @@ inline void loadWeights(torch::nn::Module& module, const std::string& bytes, con
     torch::serialize::InputArchive archive;
     archive.load_from(in);
     module.load(archive);
-  } catch (const c10::Error&) {
+  } catch (const std::exception&) {  // c10::Error, and std::out_of_range from a damaged archive's maps
     fail("{}: truncated or damaged {} weights", path, what);
   }
 }
@@ -111,7 +111,7 @@ struct Checkpoint {
       torch::Tensor e, be, bl;
       a.read("epoch", e), a.read("best_epoch", be), a.read("best_loss", bl);
       epoch = int(e.item<int64_t>()), bestEpoch = int(be.item<int64_t>()), bestLoss = bl.item<double>();
-    } catch (const c10::Error&) {
+    } catch (const std::exception&) {
       fail("{}: a damaged checkpoint; remove it to start over", path);
     }
     return true;

@@ -37,17 +37,24 @@ PoseSequence readPoseCsv(const std::string& path) {
       if (i >= cells.size()) fail("{}:{}: missing the {} value", path, lineNo, name);
       double v = 0;
       if (!parseCsvNumber(cells[i], v)) {
-        fail("{}:{}: {} is \"{}\", expected a number", path, lineNo, name, cells[i]);
+        fail("{}:{}: {} is \"{}\", expected a number", path, lineNo, name, printableCell(cells[i]));
       }
       return v;
     };
+    // Within reason: a translation of 1e39 mm is a finite double but an
+    // infinite float, and either way a video with no head in it.
+    auto bounded = [&](const std::string& name, double most, const char* unit) {
+      const double v = number(name);
+      if (std::abs(v) > most) fail("{}:{}: {} is {}, beyond {} {}", path, lineNo, name, v, most, unit);
+      return float(v);
+    };
     HeadPose p;
-    p.tx = float(number("pose_Tx"));
-    p.ty = float(number("pose_Ty"));
-    p.tz = float(number("pose_Tz"));
-    p.pitch = float(number("pose_Rx"));
-    p.yaw = float(number("pose_Ry"));
-    p.roll = float(number("pose_Rz"));
+    p.tx = bounded("pose_Tx", 1e4, "mm");
+    p.ty = bounded("pose_Ty", 1e4, "mm");
+    p.tz = bounded("pose_Tz", 1e4, "mm");
+    p.pitch = bounded("pose_Rx", 2 * M_PI, "radians (a turn)");
+    p.yaw = bounded("pose_Ry", 2 * M_PI, "radians (a turn)");
+    p.roll = bounded("pose_Rz", 2 * M_PI, "radians (a turn)");
     seq.poses.push_back(p);
     seq.timestamps.push_back(col.count("timestamp") ? number("timestamp") : 0.0);
     seq.success.push_back(col.count("success") ? number("success") != 0 : true);

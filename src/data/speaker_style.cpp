@@ -16,12 +16,7 @@ extern const char* const kBuiltinSpeakerNames[];
 extern const int kBuiltinSpeakerCount;
 
 SpeakerStyle parseSpeakerStyle(const std::string& text, const std::string& file, const std::string& fallbackName) {
-  json root;
-  try {
-    root = json::parse(text);
-  } catch (const json::parse_error& e) {
-    fail("{}: not valid JSON ({})", file, e.what());
-  }
+  const json root = parseJsonText(text, file);
   SpeakerStyle s;
   s.json = root.dump();
   s.file = file;

@@ -146,7 +146,7 @@ DatasetInfo buildSyntheticDataset(const std::string& dir, const MorphableModel& 
                                   const SyntheticDatasetOptions& o, SynthMode mode,
                                   const std::function<void(double, double)>& progress) {
   if (o.speakers.empty()) fail("dataset synth: no speakers");
-  if (o.minutesPerSpeaker <= 0) fail("--minutes {}: expected a positive number", o.minutesPerSpeaker);
+  if (o.minutesPerSpeaker <= 0) failUsage("--minutes {}: expected a positive number", o.minutesPerSpeaker);
   DatasetInfo settings;
   settings.fpsNum = o.fpsNum, settings.fpsDen = o.fpsDen;
   settings.model = modelName;

@@ -9,6 +9,7 @@
 #include "src/audio/audio_decoder.h"
 #include "src/audio/phonetic_features.h"
 #include "src/audio/speech_features.h"
+#include "src/core/csv.h"
 #include "src/core/error.h"
 #include "src/core/input_file.h"
 #include "src/data/pose_csv.h"
@@ -85,7 +86,7 @@ std::vector<float> readTextVector(const std::string& file) {
   while (f >> token) {
     char* end = nullptr;
     const float x = std::strtof(token.c_str(), &end);
-    if (*end != '\0') fail("{}: \"{}\" is not a number", file, token);
+    if (*end != '\0') fail("{}: \"{}\" is not a number", file, printableCell(token));
     v.push_back(x);
   }
   return v;

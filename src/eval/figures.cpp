@@ -55,7 +55,7 @@ class Table {
     const std::string& cell = text(row, name);
     double v = 0;
     if (!parseCsvNumber(cell, v)) {
-      fail("{}:{}: {} is \"{}\", expected a number", path_, lines_[row], name, cell);
+      fail("{}:{}: {} is \"{}\", expected a number", path_, lines_[row], name, printableCell(cell));
     }
     return v;
   }
@@ -458,8 +458,8 @@ std::array<double, 3> methodColour(const std::string& method) {
 }
 
 std::vector<std::string> makeFigures(const FigureOptions& o) {
-  if (o.format != "png" && o.format != "svg") fail("--format {}: expected png or svg", o.format);
-  if (!(o.scale >= 0.25 && o.scale <= 8)) fail("--scale {}: expected a number from 0.25 to 8", o.scale);
+  if (o.format != "png" && o.format != "svg") failUsage("--format {}: expected png or svg", o.format);
+  if (!(o.scale >= 0.25 && o.scale <= 8)) failUsage("--scale {}: expected a number from 0.25 to 8", o.scale);
   if (!fs::is_directory(o.input)) fail("{}: no such folder (expected the folder eval --out wrote)", o.input);
   const auto in = [&](const char* name) { return (fs::path(o.input) / name).string(); };
   const auto out = [&](const std::string& stem) { return (fs::path(o.output) / (stem + "." + o.format)).string(); };

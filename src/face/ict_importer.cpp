@@ -2,6 +2,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "src/core/json_reader.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -63,7 +65,7 @@ std::vector<std::string> expressionNames(const std::string& folder) {
       nlohmann::json j = nlohmann::json::parse(f);
       names = j.at("expressions").get<std::vector<std::string>>();
     } catch (const nlohmann::json::exception& e) {
-      fail("{}: cannot read the expression list ({})", index, e.what());
+      fail("{}: cannot read the expression list ({})", index, jsonProblem(e));
     }
   } else {
     for (const auto& e : fs::directory_iterator(folder)) {

@@ -3,6 +3,8 @@
 #include "src/face/builtin_head.h"
 
 #include <nlohmann/json.hpp>
+
+#include "src/core/json_reader.h"
 #include <sys/stat.h>
 
 #include <cstring>
@@ -66,12 +68,12 @@ void saveModel(const MorphableModel& m, const std::string& path) {
   }
   for (const ArrayRef& a : arrays) meta["arrays"].push_back({{"name", a.name}, {"type", a.type}, {"count", a.count}});
 
-  std::string json = meta.dump();
+  const std::string text = meta.dump();
   std::string b(kMagic, 8);
-  const uint32_t version = kModelFileVersion, jsonBytes = uint32_t(json.size());
+  const uint32_t version = kModelFileVersion, jsonBytes = uint32_t(text.size());
   b.append(reinterpret_cast<const char*>(&version), 4);
   b.append(reinterpret_cast<const char*>(&jsonBytes), 4);
-  b += json;
+  b += text;
   pad16(b);
   for (const ArrayRef& a : arrays) {
     b.append(static_cast<const char*>(a.data), a.count * a.elementSize());
@@ -94,13 +96,24 @@ void readArrays(const std::string& path, const std::string& b, uint32_t jsonByte
   }
   m.identityNames = meta.at("identity_names").get<std::vector<std::string>>();
   m.expressionNames = meta.at("expression_names").get<std::vector<std::string>>();
-  m.textureWidth = meta.at("texture_size").at(0);
-  m.textureHeight = meta.at("texture_size").at(1);
-  const int v = meta.at("vertices");
+  // Counts are checked against what the file holds before anything is
+  // allocated: a damaged header must not ask for terabytes.
+  auto bounded = [&](const nlohmann::json& j, uint64_t most, const char* what) {
+    if (!j.is_number_unsigned() || j.get<uint64_t>() > most) {
+      fail("{}: damaged metadata ({} is {}, expected 0 to {})", path, what, shortJson(j), most);
+    }
+    return j.get<uint64_t>();
+  };
+  if (m.identityNames.size() > 100000 || m.expressionNames.size() > 100000) fail("{}: damaged metadata (mode names)", path);
+  m.textureWidth = int(bounded(meta.at("texture_size").at(0), 1 << 15, "the texture width"));
+  m.textureHeight = int(bounded(meta.at("texture_size").at(1), 1 << 15, "the texture height"));
+  const auto v = Eigen::Index(bounded(meta.at("vertices"), b.size() / 12, "the vertex count"));
   size_t pos = (16 + size_t(jsonBytes) + 15) / 16 * 16;
   for (const auto& a : meta.at("arrays")) {
     const std::string name = a.at("name"), type = a.at("type");
-    const size_t count = a.at("count"), bytes = count * (type == "u8" ? 1 : 4);
+    const size_t size = type == "u8" ? 1 : 4;
+    const size_t count = bounded(a.at("count"), (b.size() - 8 - std::min(pos, b.size() - 8)) / size, "an array's length");
+    const size_t bytes = count * size;
     if (pos + bytes > b.size() - 8) fail("{}: array {} runs past the end of the file", path, name);
     const char* src = b.data() + pos;
     auto copyTo = [&](void* dst) { std::memcpy(dst, src, bytes); };
@@ -108,12 +121,12 @@ void readArrays(const std::string& path, const std::string& b, uint32_t jsonByte
       m.mean.resize(Eigen::Index(count));
       copyTo(m.mean.data());
     } else if (name == "identity_basis") {
+      if (size_t(3 * v) * m.identityNames.size() != count) fail("{}: identity basis size mismatch", path);
       m.identityBasis.resize(3 * v, Eigen::Index(m.identityNames.size()));
-      if (size_t(m.identityBasis.size()) != count) fail("{}: identity basis size mismatch", path);
       copyTo(m.identityBasis.data());
     } else if (name == "expression_basis") {
+      if (size_t(3 * v) * m.expressionNames.size() != count) fail("{}: expression basis size mismatch", path);
       m.expressionBasis.resize(3 * v, Eigen::Index(m.expressionNames.size()));
-      if (size_t(m.expressionBasis.size()) != count) fail("{}: expression basis size mismatch", path);
       copyTo(m.expressionBasis.data());
     } else if (name == "triangles") {
       m.triangles.resize(count);
@@ -171,7 +184,7 @@ MorphableModel loadModel(const std::string& path) {
   try {
     readArrays(path, b, jsonBytes, m);
   } catch (const nlohmann::json::exception& e) {
-    fail("{}: damaged metadata ({})", path, e.what());
+    fail("{}: damaged metadata ({})", path, jsonProblem(e));
   }
   m.validate(path);
   m.buildExpressionSpans();

@@ -1,5 +1,7 @@
 #include "src/face/morphable_model.h"
 
+#include <cmath>
+
 #include "src/core/error.h"
 
 namespace posetalk {
@@ -81,6 +83,10 @@ Eigen::VectorXf MorphableModel::evaluate(const Eigen::VectorXf& identity,
 void MorphableModel::validate(const std::string& what) const {
   const auto n = mean.size();
   if (n == 0 || n % 3 != 0) fail("{}: the mean shape has {} values, not 3 per vertex", what, n);
+  // Finite and within a few metres (millimetres): a NaN here renders a video with no head.
+  auto sane = [](const auto& a) { return a.allFinite() && (a.size() == 0 || a.cwiseAbs().maxCoeff() < 1e5f); };
+  if (!sane(mean)) fail("{}: the mean shape holds NaN, infinite or absurd (over 100 m) values", what);
+  if (!sane(identityBasis) || !sane(expressionBasis)) fail("{}: a shape basis holds NaN, infinite or absurd values", what);
   const auto v = uint32_t(n / 3);
   if (identityBasis.rows() != n && identityBasis.cols() > 0) fail("{}: identity basis has {} rows, expected {}", what, identityBasis.rows(), n);
   if (expressionBasis.rows() != n && expressionBasis.cols() > 0) fail("{}: expression basis has {} rows, expected {}", what, expressionBasis.rows(), n);
@@ -94,6 +100,11 @@ void MorphableModel::validate(const std::string& what) const {
   if (!uvs.empty() && uvs.size() != size_t(v) * 2) fail("{}: {} UVs for {} vertices", what, uvs.size() / 2, v);
   if (!albedo.empty() && albedo.size() != size_t(v) * 3) fail("{}: {} albedo values for {} vertices", what, albedo.size() / 3, v);
   if (albedo.empty() && texture.empty()) fail("{}: neither per-vertex albedo nor a texture", what);
+  for (const std::vector<float>* a : {&uvs, &albedo}) {
+    for (float x : *a) {
+      if (!std::isfinite(x)) fail("{}: its {} hold NaN or infinite values", what, a == &uvs ? "UVs" : "albedo values");
+    }
+  }
   if (!texture.empty() && (uvs.empty() || texture.size() != size_t(textureWidth) * size_t(textureHeight) * 3)) {
     fail("{}: a texture needs UVs and {}x{}x3 bytes", what, textureWidth, textureHeight);
   }

@@ -215,7 +215,7 @@ FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(co
   info.config.featureDims = data.featureDims;
   info.config.identityDims = data.identityDims;
   info.config.expressionDims = data.expressionDims;
-  if (info.config.context % 4 != 0 || info.config.context <= kBefore) fail("--context {}: must be a multiple of 4 above 7", info.config.context);
+  if (info.config.context % 4 != 0 || info.config.context <= kBefore) failUsage("--context {}: must be a multiple of 4 above 7", info.config.context);
   info.featureType = data.featureType;
   info.morphableModel = o.model.empty() ? data.model : o.model;
   info.fpsNum = data.fpsNum, info.fpsDen = data.fpsDen;
@@ -369,11 +369,13 @@ FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(co
 struct FaceGenerator::Impl {
   FaceModelInfo info;
   Net net{nullptr};
+  std::string path;
 };
 
 FaceGenerator::FaceGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
   auto [j, bytes] = torchutil::readModelFile(path, kMagic, "face model");
   impl_->info = infoFromJson(j, path);
+  impl_->path = path;
   impl_->net = Net(impl_->info.config);
   torchutil::loadWeights(*impl_->net, bytes, path, "face model");
   impl_->net->eval();
@@ -415,6 +417,9 @@ NpyArray FaceGenerator::generate(const NpyArray& features, const std::vector<Hea
     for (size_t i = from; i < from + count; ++i) windows.push_back(audio.narrow(1, int64_t(i), m.config.context));
     torch::Tensor y = impl_->net->forward(torch::stack(windows), pose.narrow(0, int64_t(from), int64_t(count)));
     y = coefficientsFrom(y, m.config, identity.expand({int64_t(count), -1})).contiguous();
+    if (!torch::isfinite(y).all().item<bool>()) {
+      fail("{}: the face model's output is not finite (damaged weights?)", impl_->path);
+    }
     std::copy_n(y.data_ptr<float>(), count * k, out.data.data() + from * k);
   }
   return out;

@@ -244,7 +244,7 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   info.config.featureDims = data.featureDims;
   if (!info.config.adversarial) info.config.noiseDims = 0;  // the CNN baseline is the paper's: deterministic
   const int takes = info.config.noiseDims > 0 ? std::max(1, o.takes) : 1;
-  if (info.config.window % 16 != 0) fail("--window {}: must be a multiple of 16", info.config.window);
+  if (info.config.window % 16 != 0) failUsage("--window {}: must be a multiple of 16", info.config.window);
   info.featureType = data.featureType;
   info.fpsNum = data.fpsNum, info.fpsDen = data.fpsDen;
   info.featureMean = data.features.mean, info.featureStd = data.features.std;
@@ -480,11 +480,13 @@ PoseModelInfo calibratePoseModel(const std::string& modelPath, const std::string
 struct PoseGenerator::Impl {
   PoseModelInfo info;
   Generator g{nullptr};
+  std::string path;
 };
 
 PoseGenerator::PoseGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
   auto [info, bytes] = readModelFile(path);
   impl_->info = info;
+  impl_->path = path;
   impl_->g = Generator(info.config);
   loadWeights(impl_->g, bytes, path);
   impl_->g->eval();
@@ -550,6 +552,10 @@ std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const st
     }
     out.narrow(1, done, window - shared).copy_(y.narrow(1, shared, window - shared));
     done = first + window;
+  }
+  // Damaged weights can load and still compute NaN: refuse it here, not as a video with no head.
+  if (!torch::isfinite(out).all().item<bool>()) {
+    fail("{}: the pose model's output is not finite (damaged weights?)", impl_->path);
   }
   // The speaker's postfilter, on the normalized poses (its gains are per
   // dimension), relative to the first frame, so the start pose is kept.

@@ -99,7 +99,7 @@ FrameSequence::FrameSequence(const std::string& spec, const std::string& option)
     std::string re = patternRegex(p.filename().string());
     if (re.empty()) {
       if (fs::exists(spec, ec)) {
-        fail("{} {}: expected a folder of frames or a pattern such as frame.####.png", option,
+        failUsage("{} {}: expected a folder of frames or a pattern such as frame.####.png", option,
              spec);
       }
       fail("{} {}: no such folder", option, spec);

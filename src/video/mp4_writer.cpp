@@ -30,22 +30,22 @@ FrameRate parseFrameRate(const std::string& text, const std::string& option) {
   AVRational r{0, 1};
   if (av_parse_video_rate(&r, text.c_str()) < 0 || r.num <= 0 || r.den <= 0 ||
       av_q2d(r) > 1000.0 || av_q2d(r) < 1.0) {
-    fail("{} {}: expected a frame rate such as 30, 29.97 or 30000/1001 (1 to 1000)", option,
+    failUsage("{} {}: expected a frame rate such as 30, 29.97 or 30000/1001 (1 to 1000)", option,
          text);
   }
   return {r.num, r.den};
 }
 
 void validateEncoderSettings(const Mp4WriterSettings& s) {
-  if (s.crf < 0 || s.crf > 51) fail("--crf {}: expected 0 (lossless) to 51", s.crf);
+  if (s.crf < 0 || s.crf > 51) failUsage("--crf {}: expected 0 (lossless) to 51", s.crf);
   if (std::none_of(std::begin(kPresets), std::end(kPresets),
                    [&](const char* p) { return s.preset == p; })) {
-    fail("--preset {}: expected one of ultrafast, superfast, veryfast, faster, fast, medium, "
+    failUsage("--preset {}: expected one of ultrafast, superfast, veryfast, faster, fast, medium, "
          "slow, slower, veryslow, placebo",
          s.preset);
   }
   if (s.encoderThreads < 1 || s.encoderThreads > 64) {
-    fail("--encoder-threads {}: expected 1 to 64", s.encoderThreads);
+    failUsage("--encoder-threads {}: expected 1 to 64", s.encoderThreads);
   }
 }
 
