@@ -3,6 +3,8 @@
 // bytes escaped, long values elided, and one exit-code rule: 2 for usage (an
 // option's value malformed or out of range, an unknown command), 1 for input.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
 
 #include <cmath>
 #include <filesystem>
@@ -99,6 +101,22 @@ TEST_F(Errors, BadFilesExitOneInPosetalksWords) {
     expectOneCleanLine(test::posetalk(args), args, 1, culprit);
   }
   EXPECT_FALSE(std::filesystem::exists(dir / "g.0001.png"));
+}
+
+// features -o DEVICE: the NPY goes into the device and no sidecar appears
+// beside it (it would be a regular file among the device nodes).
+TEST(Features, IntoADeviceWritesNoSidecar) {
+  ScratchDir dir;
+  const std::string node = dir / "null";
+  ASSERT_EQ(mknod(node.c_str(), S_IFCHR | 0666, makedev(1, 3)), 0) << "mknod: the tests run as root";
+  const std::string speech = dir / "speech.wav";
+  test::ffmpeg("-f lavfi -i sine=frequency=220:duration=1 -ar 16000 " + quote(speech));
+  const test::CommandResult r = test::posetalk("-q features --audio " + quote(speech) + " -o " + quote(node));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  struct stat st {};
+  ASSERT_EQ(stat(node.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISCHR(st.st_mode));
+  EXPECT_FALSE(std::filesystem::exists(dir / "null.json"));
 }
 
 }  // namespace

@@ -64,6 +64,11 @@ void addFeaturesCommand(CLI::App& app) {
     }
     const std::string sidecar = std::filesystem::path(o->output).replace_extension(".json").string();
     writeNpy(o->output, features.data.data(), features.shape);
+    // Into a device or FIFO (-o /dev/null) there is no file beside it for
+    // the sidecar: /dev/null.json would be a new regular file in /dev.
+    std::error_code ec;
+    const auto kind = std::filesystem::status(o->output, ec).type();
+    if (kind == std::filesystem::file_type::character || kind == std::filesystem::file_type::fifo) return;
     writeFileAtomically(sidecar, meta.dump(2) + "\n");
     if (!ProgressBar::quiet()) {
       std::fprintf(stderr, "wrote %s: %zu frames x %zu features at %s fps (and %s)\n", o->output.c_str(), features.rows(),

@@ -89,7 +89,7 @@ class JsonReader {
     bool ok = v.is_array() && v.size() == count;
     // Finite as floats too: 1e39 is a double but inf as a float.
     for (size_t i = 0; ok && i < count; ++i) ok = v[i].is_number() && std::abs(v[i].get<double>()) <= 3.4e38;
-    if (!ok) fail("{}: {}: expected an array of {} finite numbers, got {}", file_, key(k), count, shortJson(v));
+    if (!ok) fail("{}: {}: expected an array of {} numbers, got {}", file_, key(k), count, shortJson(v));
     std::vector<float> out;
     for (const auto& x : v) out.push_back(x.get<float>());
     return out;
