@@ -108,6 +108,18 @@ TEST(ModelFile, RoundTripsExactly) {
   EXPECT_EQ(back.regions, m.regions);
 }
 
+// loadModel refuses `path` with one short Error naming it and saying `words`.
+void expectLoadError(const std::string& path, const std::string& words) {
+  try {
+    loadModel(path);
+    ADD_FAILURE() << path << " loaded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_LT(std::string(e.what()).size(), 300u) << e.what();
+  }
+}
+
 TEST(ModelFile, TruncatedDamagedOrForeignFilesAreErrors) {
   ScratchDir dir;
   saveModel(tinyModel(), dir / "m.ptm");
@@ -120,20 +132,11 @@ TEST(ModelFile, TruncatedDamagedOrForeignFilesAreErrors) {
   newer[8] = 99;  // the version field
   std::ofstream(dir / "newer.ptm", std::ios::binary) << newer;
   std::ofstream(dir / "obj.ptm") << "v 0 0 0\n";
-  auto expectError = [](const std::string& path, const std::string& words) {
-    try {
-      loadModel(path);
-      ADD_FAILURE() << path << " loaded";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
-    }
-  };
-  expectError(dir / "cut.ptm", "truncated or damaged");
-  expectError(dir / "flipped.ptm", "truncated or damaged");
-  expectError(dir / "newer.ptm", "version 99");
-  expectError(dir / "obj.ptm", "not a posetalk model file");
-  expectError(dir / "none.ptm", "no such model file");
+  expectLoadError(dir / "cut.ptm", "truncated or damaged");
+  expectLoadError(dir / "flipped.ptm", "truncated or damaged");
+  expectLoadError(dir / "newer.ptm", "version 99");
+  expectLoadError(dir / "obj.ptm", "not a posetalk model file");
+  expectLoadError(dir / "none.ptm", "no such model file");
 }
 
 // A .ptm whose checksum is right but whose header asks for absurd sizes, or
@@ -182,16 +185,7 @@ TEST(ModelFile, AbsurdCountsWithAValidChecksumAreErrors) {
   std::memcpy(nanBody.data(), &nan, 4);
   ASSERT_EQ(meta["arrays"][0]["name"], "mean");
   cases.push_back({rewrite(meta, "nan.ptm", nanBody), "NaN"});
-  for (const auto& [path, words] : cases) {
-    try {
-      loadModel(path);
-      ADD_FAILURE() << path << " loaded";
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
-      EXPECT_LT(std::string(e.what()).size(), 300u) << e.what();
-    }
-  }
+  for (const auto& [path, words] : cases) expectLoadError(path, words);
 }
 
 TEST(ObjReader, ReadsPolygonsInEveryIndexForm) {
