@@ -8,7 +8,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <regex>
+#include <sstream>
 
 #include "src/core/npy.h"
 #include "src/core/sha256.h"
@@ -154,6 +156,59 @@ TEST(Defaults, EvalScoresTheShippedModels) {
   EXPECT_TRUE(contains(fay.err, "no CNN rows: the shipped " + kModels + "/cnn.pose does not know speaker fay (give --cnn FILE)")) << fay.err;
   EXPECT_TRUE(contains(fay.err, "no PGFace rows")) << fay.err;
   EXPECT_FALSE(contains(fay.out, "| CNN |")) << fay.out;
+}
+
+// The cells of the row of `table` (eval --out's CSV) whose first cells are `key`.
+std::vector<double> csvRow(const std::string& table, const std::string& key) {
+  std::ifstream f(table);
+  for (std::string line; std::getline(f, line);) {
+    if (line.rfind(key + ",", 0) != 0) continue;
+    std::vector<double> cells;
+    std::stringstream ss(line.substr(key.size() + 1));
+    for (std::string cell; std::getline(ss, cell, ',');) cells.push_back(cell.empty() ? -1 : std::atof(cell.c_str()));
+    return cells;
+  }
+  ADD_FAILURE() << table << " has no row " << key;
+  return {};
+}
+
+// The shipped models against the baselines on a small test split of the five
+// speakers they know (issue 20's shipped-model regression test): a PoseGAN
+// that stops moving (it output its initial pose, or averaged like the CNN:
+// amplitude 0.34 of yaw, `--posegan models/cnn.pose`) or shakes, or whose
+// motion is further from the real than the CNN's, fails here.
+TEST(Defaults, TheShippedModelsBeatTheBaselines) {
+  ScratchDir dir;
+  const std::string data = dir / "speakers";
+  ASSERT_EQ(test::posetalk("-q dataset synth -o " + quote(data) + " --speakers 5 --minutes 1.2 --clip-seconds 12").exitCode, 0);
+  const auto r = test::posetalk("-q eval --data " + quote(data) + " --no-table1 --out " + quote(dir / "eval"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const std::string t2 = dir / "eval/table2.csv", t4 = dir / "eval/table4.csv", t5 = dir / "eval/table5.csv";
+  // Table 5, pooled: amplitude per axis and velocity near the real motion's, Fréchet below the CNN's.
+  const std::vector<double> gan = csvRow(t5, "PoseGAN,all"), cnn = csvRow(t5, "CNN,all");
+  ASSERT_GE(gan.size(), 5u);
+  ASSERT_GE(cnn.size(), 5u);
+  for (size_t k = 0; k < 3; ++k) {
+    EXPECT_GT(gan[k], 0.7) << "amplitude of axis " << k;
+    EXPECT_LT(gan[k], 1.5) << "amplitude of axis " << k;
+  }
+  EXPECT_GT(gan[3], 0.7) << "velocity";
+  EXPECT_LT(gan[3], 1.4) << "velocity";
+  EXPECT_LT(gan[4], cnn[4]) << "Fréchet motion distance";
+  // Table 2: nearer the truth than real motion from elsewhere (Random) and than the mean pose.
+  const std::vector<double> ganPose = csvRow(t2, "PoseGAN"), mean = csvRow(t2, "Mean"), random = csvRow(t2, "Random");
+  ASSERT_GE(ganPose.size(), 2u);
+  EXPECT_LT(ganPose[0], mean[0]) << "L_pose";
+  EXPECT_LT(ganPose[0], random[0]) << "L_pose";
+  EXPECT_LT(ganPose[1], random[1]) << "L_p-motion";
+  // Table 4: the judge names PoseGAN's speakers far more often than chance (Mean's 0.2).
+  const std::vector<double> judged = csvRow(t4, "PoseGAN"), meanJudged = csvRow(t4, "Mean");
+  ASSERT_FALSE(judged.empty());
+  EXPECT_GT(judged[0], meanJudged[0] + 0.3) << "true-speaker confidence";
+  // PGFace's jaw is in sync with the speech.
+  std::ifstream md(dir / "eval/eval.md");
+  const std::string report((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_TRUE(contains(report, "Audio-visual offset (PGFace's jaw opening vs speech energy): 0 frames")) << report;
 }
 
 TEST(Defaults, FinetuneStartsFromTheShippedPretrainedModels) {
