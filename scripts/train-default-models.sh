@@ -9,7 +9,9 @@
 # of them. The speakers' clips are heard through random channels and voices
 # and the models hear the phonetic features (docs/features.md); PoseGAN
 # trains on two takes of each window (noise input, variety loss, L_amp:
-# docs/learning.md), so its windows are taken every 20 frames, not 10.
+# docs/learning.md), so its windows are taken every 20 frames, not 10; each
+# PoseGAN then calibrates its speakers' motion postfilter on the training and
+# validation clips (`posetalk model calibrate` does it again for a model).
 #
 #   scripts/train-default-models.sh        # after building; about 40 minutes on 2 cores
 set -eu
