@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "src/core/error.h"
+#include "src/core/input_file.h"
 
 namespace posetalk {
 namespace {
@@ -74,15 +75,6 @@ std::string followLinks(const std::string& path, const std::string& option) {
     at = (to.is_absolute() ? to : fs::path(at).parent_path() / to).string();
   }
   fail("{} {}: too many levels of symbolic links", option, path);
-}
-
-const char* fileKind(mode_t mode) {
-  if (S_ISDIR(mode)) return "a folder";
-  if (S_ISSOCK(mode)) return "a socket";
-  if (S_ISBLK(mode)) return "a block device";
-  if (S_ISCHR(mode)) return "a character device";
-  if (S_ISFIFO(mode)) return "a FIFO";
-  return "not a regular file";
 }
 
 }  // namespace

@@ -18,16 +18,16 @@ std::string withArticle(const std::string& noun) {
   return (std::strchr("aeiou", c) != nullptr ? "an " : "a ") + noun;
 }
 
-const char* kindOf(mode_t mode) {
+}  // namespace
+
+const char* fileKind(mode_t mode) {
   if (S_ISDIR(mode)) return "a folder";
-  if (S_ISCHR(mode)) return "a character device (not a regular file)";
-  if (S_ISBLK(mode)) return "a block device (not a regular file)";
-  if (S_ISFIFO(mode)) return "a FIFO (not a regular file)";
-  if (S_ISSOCK(mode)) return "a socket (not a regular file)";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  if (S_ISFIFO(mode)) return "a FIFO";
+  if (S_ISSOCK(mode)) return "a socket";
   return "not a regular file";
 }
-
-}  // namespace
 
 uint64_t requireRegularFile(const std::string& path, const std::string& what, const std::string& subject) {
   // "--style x.json: ...", "scene.json: background: x.png: ..."
@@ -38,7 +38,8 @@ uint64_t requireRegularFile(const std::string& path, const std::string& what, co
     if (errno == ENOENT || errno == ENOTDIR) fail("{}: no such {}", at, what);
     fail("{}: cannot be read: {}", at, std::strerror(errno));
   }
-  if (!S_ISREG(st.st_mode)) fail("{}: is {}, expected {}", at, kindOf(st.st_mode), withArticle(what));
+  if (S_ISDIR(st.st_mode)) fail("{}: is a folder, expected {}", at, withArticle(what));
+  if (!S_ISREG(st.st_mode)) fail("{}: is {} (not a regular file), expected {}", at, fileKind(st.st_mode), withArticle(what));
   return uint64_t(st.st_size);
 }
 

@@ -5,10 +5,16 @@
 // from a FIFO, and the audio decoder checks for itself.)
 #pragma once
 
+#include <sys/types.h>
+
 #include <cstdint>
 #include <string>
 
 namespace posetalk {
+
+// What a non-regular file is, for messages: "a folder", "a character
+// device", "a block device", "a FIFO", "a socket" (else "not a regular file").
+const char* fileKind(mode_t mode);
 
 // Throws Error unless `path` (symbolic links followed) is a regular file:
 //   "<path>: no such <what>"

@@ -113,7 +113,6 @@ void PostfilterSums::add(const std::vector<float>& g, const std::vector<float>& 
     }
     for (size_t b = 0; b < kPostfilterBands; ++b) {
       for (size_t c = 0; c < kPostfilterBands; ++c) generatedCross[k][b][c] += dot(gb[b], gb[c]);
-      generated[k][b] = generatedCross[k][b][b];
     }
     realTotal[k] += dot(total, total);
   }
@@ -125,7 +124,8 @@ PosePostfilter PostfilterSums::solve() const {
   for (size_t k = 0; k < 6; ++k) {
     std::array<double, kPostfilterBands>& g = f.gains[k];
     for (size_t b = 0; b < kPostfilterBands; ++b) {
-      if (generated[k][b] > 1e-20 && real[k][b] > 1e-20) g[b] = std::sqrt(real[k][b] / generated[k][b]);
+      const double generated = generatedCross[k][b][b];
+      if (generated > 1e-20 && real[k][b] > 1e-20) g[b] = std::sqrt(real[k][b] / generated);
     }
     double spreadAfter = 0;
     for (size_t b = 0; b < kPostfilterBands; ++b) {

@@ -441,9 +441,9 @@ PoseModelInfo calibratePoseModel(const std::string& modelPath, const std::string
     if (!s) continue;
     // Training and validation clips: the gains are ratios of two spreads,
     // and a speaker's validation minute holds too few turns to fix the slow
-    // bands (boris's yaw: 1.00 on validation alone, 1.54 on both); the
-    // generator's motion is no larger on the clips it trained on (the gains
-    // of the two agree within a few percent).
+    // bands (boris's slowest yaw band: 1.00 on validation alone, 1.54 on
+    // both); elsewhere the two agree within about 15% (dana's 1.38 and 1.38),
+    // so the clips it trained on do not make the generator look larger.
     std::vector<const DatasetClip*> clips;
     for (const DatasetClip& c : s->clips) {
       if (c.split != Split::Test && c.frames >= window) clips.push_back(&c);
