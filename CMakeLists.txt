@@ -82,6 +82,7 @@ add_subdirectory(src/motion)
 add_subdirectory(src/eval)
 add_subdirectory(renderer)
 add_subdirectory(vid2vid)
+add_subdirectory(src/pipeline)
 add_subdirectory(src/app)
 
 if(POSETALK_FUZZ)

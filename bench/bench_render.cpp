@@ -21,7 +21,7 @@
 #include "bench/bench_common.h"
 #include "renderer/renderer.h"
 #include "renderer/scene.h"
-#include "src/app/head_rendering.h"
+#include "src/pipeline/head_rendering.h"
 #include "src/face/builtin_head.h"
 #include "src/face/head_pose.h"
 

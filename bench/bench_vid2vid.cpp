@@ -24,7 +24,7 @@
 #include "bench/bench_common.h"
 #include "bench/plain_reference.h"
 #include "src/app/commands.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/core/error.h"
 #include "vid2vid/vid2vid.h"
 
@@ -46,7 +46,6 @@ int run(int argc, char** argv) {
       return 2;
     }
   }
-  globalOptions().threads = threads;
   const std::string dir = (std::filesystem::temp_directory_path() / ("bench_vid2vid." + std::to_string(getpid()))).string();
   std::filesystem::create_directories(dir);
   const bench::RemovedAtExit cleanup{dir};  // also when a check fails
@@ -57,7 +56,7 @@ int run(int argc, char** argv) {
   Vid2VidData data;
   data.width = data.height = trainSize;
   {
-    HeadVideo head({"", {"camera.width=256", "camera.height=256", "samples=1"}, ""});
+    HeadVideo head({"", {"camera.width=256", "camera.height=256", "samples=1"}, "", threads});
     Vid2VidRun run;
     for (int f = 0; f < 4; ++f) {
       HeadPose pose = head.restPose();
@@ -90,7 +89,7 @@ int run(int argc, char** argv) {
               steps.ratio());
 
   for (int size : {256, 512}) {
-    HeadVideo head({"", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size)}, ""});
+    HeadVideo head({"", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size)}, "", threads});
     Vid2VidGenerator g(t.output);
     g.check(size, size);
     std::vector<uint8_t> out;

@@ -298,34 +298,43 @@ struct Renderer::Impl {
   // detail and shadow boundaries alias. The mask depends on the whole
   // first-pass image, so it is made between the passes, never per tile.
   std::vector<uint8_t> refine;
-  std::vector<float> display;
+  std::vector<float> display, rowLo, rowHi, rowAlphaLo, rowAlphaHi;
   void refineMask(const Framebuffer& fb) {
     const int W = s.camera.width, H = s.camera.height;
     const size_t N = size_t(W) * size_t(H);
-    display.resize(N);
+    for (auto* v : {&display, &rowLo, &rowHi, &rowAlphaLo, &rowAlphaHi}) v->resize(N);
     refine.resize(N);
     const float threshold = s.adaptiveContrast;
+    // The 3x3 minimum and maximum are separable: across each row first, then
+    // down the columns. A neighbour's coverage differs from the pixel's
+    // exactly when the neighbourhood's coverage minimum and maximum differ.
     arena->execute([&] {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, N, 8192), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t p = r.begin(); p < r.end(); ++p) {
-          const float l = 0.2126f * fb.rgb[3 * p] + 0.7152f * fb.rgb[3 * p + 1] + 0.0722f * fb.rgb[3 * p + 2];
-          display[p] = std::sqrt(std::max(0.0f, l));
+      tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+        for (int y = r.begin(); y < r.end(); ++y) {
+          const size_t row = size_t(y) * size_t(W);
+          for (size_t p = row; p < row + size_t(W); ++p) {
+            const float l = 0.2126f * fb.rgb[3 * p] + 0.7152f * fb.rgb[3 * p + 1] + 0.0722f * fb.rgb[3 * p + 2];
+            display[p] = std::sqrt(std::max(0.0f, l));
+          }
+          for (int x = 0; x < W; ++x) {
+            const size_t a = row + size_t(std::max(0, x - 1)), b = row + size_t(x), c = row + size_t(std::min(W - 1, x + 1));
+            rowLo[b] = std::min({display[a], display[b], display[c]});
+            rowHi[b] = std::max({display[a], display[b], display[c]});
+            rowAlphaLo[b] = std::min({fb.alpha[a], fb.alpha[b], fb.alpha[c]});
+            rowAlphaHi[b] = std::max({fb.alpha[a], fb.alpha[b], fb.alpha[c]});
+          }
         }
       });
       tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
         for (int y = r.begin(); y < r.end(); ++y) {
-          for (int x = 0; x < W; ++x) {
-            const size_t p = size_t(y) * size_t(W) + size_t(x);
-            float lo = display[p], hi = lo;
-            bool edge = false;
-            for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1) && !edge; ++yy) {
-              for (int xx = std::max(0, x - 1); xx <= std::min(W - 1, x + 1); ++xx) {
-                const size_t q = size_t(yy) * size_t(W) + size_t(xx);
-                lo = std::min(lo, display[q]), hi = std::max(hi, display[q]);
-                if (fb.alpha[q] != fb.alpha[p]) edge = true;
-              }
-            }
-            refine[p] = edge || hi - lo > threshold;
+          const size_t up = size_t(std::max(0, y - 1)) * size_t(W), mid = size_t(y) * size_t(W),
+                       down = size_t(std::min(H - 1, y + 1)) * size_t(W);
+          for (size_t x = 0; x < size_t(W); ++x) {
+            const float lo = std::min({rowLo[up + x], rowLo[mid + x], rowLo[down + x]});
+            const float hi = std::max({rowHi[up + x], rowHi[mid + x], rowHi[down + x]});
+            const float alo = std::min({rowAlphaLo[up + x], rowAlphaLo[mid + x], rowAlphaLo[down + x]});
+            const float ahi = std::max({rowAlphaHi[up + x], rowAlphaHi[mid + x], rowAlphaHi[down + x]});
+            refine[mid + x] = alo != ahi || hi - lo > threshold;
           }
         }
       });

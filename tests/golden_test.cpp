@@ -19,7 +19,7 @@
 #include <map>
 
 #include "renderer/image_output.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/face/builtin_head.h"
 #include "src/face/ict_importer.h"
 #include "src/face/model_file.h"

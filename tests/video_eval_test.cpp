@@ -10,7 +10,7 @@
 #include <fstream>
 
 #include "renderer/image_output.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/audio/audio_decoder.h"
 #include "src/core/error.h"
 #include "src/eval/video_eval.h"

@@ -14,7 +14,7 @@
 #include "src/data/dataset.h"
 #include "src/data/synthetic_dataset.h"
 #include "src/data/tracker_import.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/app/vid2vid_frames.h"
 #include "src/eval/dataset_checks.h"
 #include "src/face/builtin_head.h"
@@ -78,7 +78,6 @@ void addSynth(CLI::App& dataset) {
                 "Every clip in the style's own espeak-ng voice (default: half the clips in other English voices)");
   cmd->add_flag("--force", o->force, "Replace an existing dataset at -o (only once the new one is complete)");
   cmd->callback([o] {
-    applyGlobalOptions();
     if (o->output.empty() && o->into.empty()) fail("dataset synth: give -o DIR (a new dataset) or --into DIR (an existing one)");
     if (!o->into.empty() && o->force) fail("--force: only with -o (--into never replaces anything)");
     const FrameRate fps = parseFrameRate(o->fps);
@@ -144,12 +143,11 @@ void addRenderVideo(CLI::App& dataset) {
   cmd->add_option("--split", o->splits, "Only the clips of this split (repeatable; default: all), e.g. test for eval vid2vid")
       ->check(CLI::IsMember({"train", "validation", "test"}));
   cmd->callback([o] {
-    applyGlobalOptions();
     std::vector<Split> splits;
     for (const std::string& name : o->splits) {
       splits.push_back(name == "train" ? Split::Train : name == "validation" ? Split::Validation : Split::Test);
     }
-    const int n = renderClipVideos(o->dataset, o->speaker, o->scene, o->force, splits);
+    const int n = renderClipVideos(o->dataset, o->speaker, withGlobalOptions(o->scene), o->force, splits);
     say(fmt::format("wrote {} videos for {} in {}", n, o->speaker, o->dataset));
   });
 }
@@ -175,7 +173,6 @@ void addImport(CLI::App& dataset) {
   cmd->add_option("--filter-half-width", o->filterHalfWidth, "Eq. 1's m (frames)")->check(CLI::Range(0, 100))->capture_default_str();
   cmd->add_option("--filter-sigma", o->filterSigma, "Eq. 1's Gaussian sigma (frames)")->check(CLI::Range(0.1, 100.0))->capture_default_str();
   cmd->callback([o] {
-    applyGlobalOptions();
     o->splitSeed = globalOptions().seed;
     const TrackerImportResult r = importTrackedVideo(*o);
     say(fmt::format("added {} clip(s) of speaker {} to {} ({} frames kept, {} dropped)", r.clips.size(), o->speaker,
@@ -193,7 +190,6 @@ void addCheck(CLI::App& dataset) {
       "names the speaker of held-out windows. Exit 1 if a check fails.");
   cmd->add_option("--data", *dir, "The dataset folder")->required();
   cmd->callback([dir] {
-    applyGlobalOptions();
     const DatasetInfo info = readDataset(*dir);
     CheckOptions options;
     options.seed = globalOptions().seed;

@@ -6,9 +6,9 @@
 #include <map>
 
 #include "src/app/commands.h"
-#include "src/app/defaults.h"
+#include "src/pipeline/defaults.h"
 #include "src/app/encoding_options.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/app/vid2vid_frames.h"
 #include "src/core/atomic_output.h"
 #include "src/core/error.h"
@@ -50,7 +50,6 @@ void addVid2VidEval(CLI::App& eval) {
       ->capture_default_str();
   cmd->add_option("--out", o->out, "A folder for vid2vid.md, vid2vid.csv and examples.png");
   cmd->callback([o] {
-    applyGlobalOptions();
     Vid2VidFrameOptions f = o->frames;
     f.splits = {Split::Test};
     const Vid2VidData data = loadVid2VidFrames(f);
@@ -96,7 +95,6 @@ void addVideoEval(CLI::App& eval) {
       ->check(CLI::Range(5.0, 150.0))
       ->capture_default_str();
   cmd->callback([o] {
-    applyGlobalOptions();
     if (!o->out.empty() && std::filesystem::exists(o->out) && !std::filesystem::is_directory(o->out)) {
       fail("--out {}: exists and is not a folder", o->out);
     }
@@ -176,7 +174,6 @@ void addEvalCommand(CLI::App& app) {
   addVideoEval(*cmd);
   cmd->callback([cmd, o, out] {
     if (cmd->got_subcommand("vid2vid") || cmd->got_subcommand("video")) return;
-    applyGlobalOptions();
     if (o->dataset.empty()) fail("eval: --data is required");
     o->seed = globalOptions().seed;
     const DatasetInfo data = readDataset(o->dataset);

@@ -61,7 +61,6 @@ void addExportCommand(CLI::App& app) {
       ->required();
 
   cmd->callback([o] {
-    applyGlobalOptions();
     // Unknown formats and unwritable paths fail before any reading.
     MotionExports exports(o->outputs, "-o");
     const MotionFiles files = motionFiles(o->motion, o->coeffs);

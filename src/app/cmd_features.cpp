@@ -40,7 +40,6 @@ void addFeaturesCommand(CLI::App& app) {
   cmd->add_option("-o,--output", o->output, "The NPY to write")->required();
   cmd->add_option("--fps", o->fps, "Video frame rate of the output rows")->capture_default_str();
   cmd->callback([o] {
-    applyGlobalOptions();
     const FrameRate fps = parseFrameRate(o->fps);
     if (o->audio.empty() && o->from.empty()) fail("--audio or --from: give the audio or the features to convert");
     const std::string type = o->type == "phonetic" ? kPhoneticFeatureType : kSpeech29FeatureType;

@@ -21,7 +21,6 @@ void addFiguresCommand(CLI::App& app) {
   cmd->add_option("--format", o->format, "png or svg")->capture_default_str();
   cmd->add_option("--scale", o->scale, "PNG pixels per point (2 for high-DPI screens)")->capture_default_str();
   cmd->callback([o] {
-    applyGlobalOptions();
     FigureOptions f = *o;
     if (f.output.empty()) f.output = f.input;
     for (const std::string& path : makeFigures(f)) {

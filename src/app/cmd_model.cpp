@@ -24,7 +24,6 @@ void addModelCommands(CLI::App& model) {
         "configuration, features, speakers, training record, size), and the command that made it.");
     cmd->add_option("model", *path, "A .ptm, .pose, .face or .v2v file")->required();
     cmd->callback([path] {
-      applyGlobalOptions();
       const std::string text = describeModelFile(*path);
       std::fwrite(text.data(), 1, text.size(), stdout);
     });
@@ -45,7 +44,6 @@ void addModelCommands(CLI::App& model) {
     cmd->add_option("--bfm", o->bfm, "Deep3DFaceRecon's BFM_model_front.mat")->excludes(ict);
     cmd->add_option("-o,--output", o->output, "The .ptm file to write")->required();
     cmd->callback([o] {
-      applyGlobalOptions();
       if (o->ict.empty() && o->bfm.empty()) fail("--ict or --bfm: give the model to import");
       MorphableModel m = o->ict.empty() ? importBfm(o->bfm) : importIctFaceKit(o->ict);
       saveModel(m, o->output);
@@ -73,7 +71,6 @@ void addModelCommands(CLI::App& model) {
     cmd->add_option("--data", o->data, "A dataset with the model's speakers and features")->required();
     cmd->add_option("-o,--output", o->output, "Write here instead of replacing the model file");
     cmd->callback([o] {
-      applyGlobalOptions();
       const PoseModelInfo info = calibratePoseModel(o->model, o->data, globalOptions().seed, o->output);
       if (ProgressBar::quiet()) return;
       for (const PoseModelSpeaker& s : info.speakers) {

@@ -27,7 +27,6 @@ void addMuxCommand(CLI::App& app) {
   addEncodingOptions(*cmd, o->encoding);
 
   cmd->callback([o] {
-    applyGlobalOptions();
     FrameSequence frames(o->frames);
     frames.checkAll();
     FramePrefetcher prefetch(frames);

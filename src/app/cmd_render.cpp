@@ -8,7 +8,7 @@
 #include "renderer/image_output.h"
 #include "src/app/commands.h"
 #include "src/app/encoding_options.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/app/motion_folder.h"
 #include "src/core/error.h"
 #include "src/core/frame_pattern.h"
@@ -59,12 +59,11 @@ void addRenderCommand(CLI::App& app) {
   addSceneOptions(*cmd, o->video);
 
   cmd->callback([o] {
-    applyGlobalOptions();
     const uint32_t aovs = o->aovs.empty() ? kAovNone : parseAovs(o->aovs);
     const MotionFiles files = motionFiles(o->motion, o->coeffs);
     const std::string &posesPath = files.poses, &coeffsPath = files.coeffs;
     const PoseSequence poses = readPoseCsv(posesPath);
-    HeadVideo head(o->video);
+    HeadVideo head(withGlobalOptions(o->video));
     const MorphableModel& model = head.model();
     const int64_t frames = int64_t(poses.poses.size());
     NpyArray coeffs;

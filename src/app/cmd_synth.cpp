@@ -6,27 +6,16 @@
 // mean keeps the speaker's mean pose (the paper's Mean baseline);
 // --face-model loudness: the jaw follows the loudness, on any head (no face
 // model is loaded, so --model ict.ptm works). Defaults (shipped models,
-// speaker ada, the sample speech) come from src/app/defaults.h, which
-// predict, eval and finetune share.
+// speaker ada, the sample speech) come from src/pipeline/defaults.h, which
+// predict, eval and finetune share. The work is src/pipeline/synth.h's.
 #include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <cstdio>
-#include <vector>
-
-#include <sys/resource.h>
 
 #include "src/app/commands.h"
-#include "src/app/defaults.h"
 #include "src/app/encoding_options.h"
-#include "src/audio/audio_decoder.h"
-#include "src/core/error.h"
 #include "src/core/progress.h"
-#include "src/export/motion_exports.h"
-#include "src/app/head_video.h"
-#include "src/motion/learned_motion.h"
-#include "src/motion/loudness_motion.h"
-#include "vid2vid/vid2vid.h"
+#include "src/pipeline/defaults.h"
+#include "src/pipeline/synth.h"
 
 namespace posetalk {
 
@@ -50,20 +39,14 @@ void addPostfilterFlag(CLI::App& cmd, bool& off) {
 }
 
 void addSynthCommand(CLI::App& app) {
-  struct Options {
-    std::string audio, text, output;
-    std::string speaker = kDefaultSpeaker, poseModel = "posegan", faceModel = "pgface", data, vid2vid;
-    std::vector<std::string> exports;
-    HeadVideoOptions video;
-    int width = 0, height = 0;
-    bool noLipClosures = false, noPostfilter = false, stats = false;
-    EncodingOptions encoding;
-  };
-  auto o = std::make_shared<Options>();
+  auto o = std::make_shared<SynthOptions>();
+  auto noLipClosures = std::make_shared<bool>(false), noPostfilter = std::make_shared<bool>(false),
+       stats = std::make_shared<bool>(false);
   CLI::App* cmd = app.add_subcommand(
       "synth",
       "Speech in, talking-head MP4 out: audio -> head motion -> ray-traced frames -> MP4,\n"
-      "streamed frame by frame (memory does not grow with the audio's length).\n"
+      "streamed frame by frame (memory does not grow with the audio's length), the next frame\n"
+      "rendered while the last one is encoded.\n"
       "Without --audio it speaks the bundled sample speech (made with espeak-ng).\n"
       "Motion: PoseGAN's head poses in the chosen speaker's style and PGFace's face, from\n"
       "the shipped models (models/), or models you trained.");
@@ -90,9 +73,9 @@ void addSynthCommand(CLI::App& app) {
                   "Face's ARKit curves) or obj/frame.####.obj (repeatable; as `posetalk export`, docs/exports.md)")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
-  addLipClosureFlag(*cmd, o->noLipClosures);
-  addPostfilterFlag(*cmd, o->noPostfilter);
-  cmd->add_flag("--stats", o->stats,
+  addLipClosureFlag(*cmd, *noLipClosures);
+  addPostfilterFlag(*cmd, *noPostfilter);
+  cmd->add_flag("--stats", *stats,
                 "Print the time of each stage (sound track, features and motion, rendering, encoding),\n"
                 "the real-time factor and the peak memory on stderr (build/bench/bench_synth reads it)");
   addSceneOptions(*cmd, o->video);
@@ -100,104 +83,29 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
   addEncodingOptions(*cmd, o->encoding);
 
-  cmd->callback([o] {
-    applyGlobalOptions();
-    HeadVideoOptions video = o->video;
-    if (o->width) video.overrides.push_back("camera.width=" + std::to_string(o->width));
-    if (o->height) video.overrides.push_back("camera.height=" + std::to_string(o->height));
-    HeadVideo head(video);  // a bad scene or model fails here, before any work
-    MotionExports exports(o->exports, "--export");  // and a bad or unwritable export
-    ExportTake take;  // what the video shows, frame by frame, for the exports
-    std::unique_ptr<Vid2VidGenerator> refine;
-    std::vector<uint8_t> refined;
-    if (!o->vid2vid.empty()) {
-      refine = std::make_unique<Vid2VidGenerator>(o->vid2vid);
-      refine->check(head.scene().render.camera.width, head.scene().render.camera.height);
-    }
-    std::unique_ptr<TemporarySpeechFile> speech;
-    const std::string audioPath = audioOrSpeech(o->audio, o->text, speech);
-    const FrameRate fps = parseFrameRate(o->encoding.fps);
-    using Clock = std::chrono::steady_clock;
-    auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
-    const Clock::time_point start = Clock::now();
-    // The models listen to the sound the video will carry (see TemporarySoundTrack).
-    const TemporarySoundTrack soundTrack(audioPath, o->encoding);
-    const double soundSeconds = since(start);
-    LearnedMotionOptions learned;
-    learned.audio = soundTrack.path();
-    learned.speaker = o->speaker;
-    learned.fps = fps.value();
-    learned.threads = globalOptions().threads;
-    learned.seed = globalOptions().seed;
-    learned.lipClosures = !o->noLipClosures;
-    learned.postfilter = !o->noPostfilter;
-    const std::string& pm = o->poseModel;
-    if (pm == "mean" || pm == "random" || pm == "nn") learned.poseBaseline = pm;
-    if (!o->data.empty() && pm != "random" && pm != "nn") fail("--data: only for --pose-model random or nn");
-    learned.dataset = o->data;
-    learned.poseModel = pm == "posegan" || pm == "mean" ? shippedPoseModel(o->speaker, "--speaker", "--pose-model FILE")
-                        : pm == "cnn"                   ? shippedModel("cnn.pose", "--pose-model")
-                        : learned.poseBaseline.empty()  ? pm
-                                                        : "";
-    const bool loudness = o->faceModel == "loudness";
-    // The jaw that follows the loudness needs no face model: any head (--model ict.ptm) can use it.
-    learned.faceModel = loudness ? "" : o->faceModel == "pgface" ? shippedModel("pgface.face", "--face-model") : o->faceModel;
-    const Clock::time_point motionStart = Clock::now();
-    const LearnedMotion motion(learned, head.model());
-    const double motionSeconds = since(motionStart);
-    std::unique_ptr<LoudnessMotion> jaw;
-    if (loudness) jaw = std::make_unique<LoudnessMotion>(audioPath, head.model(), head.restPose(), fps.value(), head.scene().render.seed);
-    MuxJob job;
-    job.audioPath = audioPath;
-    job.outputPath = o->output;
-    job.width = head.scene().render.camera.width;
-    job.height = head.scene().render.camera.height;
-    job.encoding = o->encoding;
-    job.progressLabel = "synth";
-    double renderSeconds = 0;
-    job.frameAt = [&](int64_t i) {
-      const Clock::time_point frameStart = Clock::now();
-      const FrameMotion m = motion.frame(i);
-      const Eigen::VectorXf expression = jaw ? jaw->frame(i).expression : m.expression;
-      const uint8_t* rgb = head.renderRgb8(i, m.pose, m.identity, expression);
-      if (!exports.empty()) {
-        if (i == 0) take.identity = m.identity;  // one face shape for the whole video
-        take.add(m.pose, expression);
-      }
-      if (refine) {
-        refine->next(rgb, job.width, job.height, refined);  // frames come in order: the temporal input is the last one
-        rgb = refined.data();
-      }
-      renderSeconds += since(frameStart);
-      return rgb;
-    };
-    take.fps = fps.value();
-    job.beforeFinish = [&] {
-      if (!exports.empty()) exports.write(head.model(), take);
-    };
-    const Clock::time_point muxStart = Clock::now();
-    MuxResult r = runMux(job);
-    exports.commit();
-    const double muxSeconds = since(muxStart), totalSeconds = since(start);
+  cmd->callback([o, noLipClosures, noPostfilter, stats] {
+    SynthOptions options = *o;
+    options.lipClosures = !*noLipClosures;
+    options.postfilter = !*noPostfilter;
+    const GlobalOptions& g = globalOptions();
+    options.threads = g.threads;
+    if (g.seedGiven) options.seed = g.seed;
+    options.progressLabel = "synth";
+    const SynthResult r = synthesize(options);
     if (!ProgressBar::quiet()) {
-      std::fprintf(stderr,
-                   "wrote %s: %lld frames, %.3f s (speaker %s; pose: %s; face: %s%s%s)\n", o->output.c_str(),
-                   static_cast<long long>(r.frames), r.videoSeconds, o->speaker.c_str(),
-                   learned.poseModel.empty() || pm == "mean" ? pm.c_str() : learned.poseModel.c_str(),
-                   loudness ? "loudness-driven jaw" : learned.faceModel.c_str(), refine ? "; vid2vid: " : "",
-                   o->vid2vid.c_str());
-      for (const std::string& line : exports.summary()) std::fprintf(stderr, "wrote %s\n", line.c_str());
+      std::fprintf(stderr, "wrote %s: %lld frames, %.3f s (speaker %s; pose: %s; face: %s%s%s)\n", o->output.c_str(),
+                   static_cast<long long>(r.frames), r.videoSeconds, o->speaker.c_str(), r.poseSource.c_str(),
+                   r.faceSource.c_str(), o->vid2vid.empty() ? "" : "; vid2vid: ", o->vid2vid.c_str());
+      for (const std::string& line : r.exportSummary) std::fprintf(stderr, "wrote %s\n", line.c_str());
     }
-    if (o->stats) {
-      rusage usage{};
-      getrusage(RUSAGE_SELF, &usage);
+    if (*stats) {
       std::fprintf(stderr,
-                   "synth stats: sound track %.2f s, features and motion %.2f s, rendering %.2f s (%.1f ms a frame), "
-                   "encoding and muxing %.2f s; %lld frames, %.2f s of video in %.2f s: real-time factor %.3f; "
-                   "peak memory %.0f MB\n",
-                   soundSeconds, motionSeconds, renderSeconds, 1000 * renderSeconds / double(std::max<int64_t>(1, r.frames)),
-                   muxSeconds - renderSeconds, static_cast<long long>(r.frames), r.videoSeconds, totalSeconds,
-                   totalSeconds / std::max(1e-9, r.videoSeconds), double(usage.ru_maxrss) / 1024);
+                   "synth stats: sound track %.2f s, features and motion %.2f s, rendering %.2f s (%.1f ms a frame, "
+                   "beside the encoder), encoding and muxing %.2f s (of which waiting for frames %.2f s); %lld frames, "
+                   "%.2f s of video in %.2f s: real-time factor %.3f; peak memory %.0f MB\n",
+                   r.soundTrack, r.motion, r.rendering, 1000 * r.rendering / double(std::max<int64_t>(1, r.frames)),
+                   r.encoding, r.waitingForFrames, static_cast<long long>(r.frames), r.videoSeconds, r.total,
+                   r.total / std::max(1e-9, r.videoSeconds), r.peakMemoryMB);
     }
   });
 }

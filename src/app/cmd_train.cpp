@@ -4,9 +4,9 @@
 #include <filesystem>
 
 #include "src/app/commands.h"
-#include "src/app/defaults.h"
+#include "src/pipeline/defaults.h"
 #include "src/app/encoding_options.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/app/vid2vid_frames.h"
 #include "renderer/image_output.h"
 #include "src/audio/phonetic_features.h"
@@ -70,7 +70,6 @@ void addPgFace(CLI::App& train) {
   cmd->add_option("--max-samples", o->maxSamples, "Use at most this many frames an epoch (quick runs; 0 = all)");
   cmd->add_flag("--fixed-identity", o->config.fixedIdentity, "Predict the expression only (the paper's baseline, as VOCA)");
   cmd->callback([o] {
-    applyGlobalOptions();
     FaceTrainOptions opts = *o;
     opts.seed = globalOptions().seed;
     opts.threads = globalOptions().threads;
@@ -122,7 +121,6 @@ void addVid2Vid(CLI::App& train) {
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
   cmd->callback([o] {
-    applyGlobalOptions();
     Vid2VidTrainOptions t = o->train;
     t.config.temporal = !o->perFrame;
     t.seed = globalOptions().seed;
@@ -130,6 +128,7 @@ void addVid2Vid(CLI::App& train) {
     t.speaker = o->frames.speaker;
     t.dataset = std::filesystem::path(o->frames.dataset).lexically_normal().filename().string();
     Vid2VidFrameOptions f = o->frames;
+    f.conditioning = withGlobalOptions(f.conditioning);
     f.splits = {Split::Train};
     const Vid2VidData data = loadVid2VidFrames(f);
     const std::string samples = t.output + ".samples";
@@ -201,7 +200,6 @@ void addTrainCommands(CLI::App& train) {
   cmd->add_option("--max-windows", o->maxWindows, "Use at most this many windows an epoch (quick runs; 0 = all)");
   cmd->add_flag("--no-gan", *cnn, "Train without the GAN loss: the paper's CNN baseline");
   cmd->callback([o, cnn] {
-    applyGlobalOptions();
     PoseTrainOptions opts = *o;
     opts.config.adversarial = !*cnn;
     opts.seed = globalOptions().seed;
@@ -241,7 +239,6 @@ void addFinetuneCommand(CLI::App& app) {
       ->check(CLI::IsMember({"last", "best"}))
       ->capture_default_str();
   cmd->callback([o] {
-    applyGlobalOptions();
     if (o->poseInit.empty()) o->poseInit = shippedModel("posegan-pretrained.pose", "--pose-init");
     if (o->faceInit.empty()) o->faceInit = shippedModel("pgface.face", "--face-init");
     makeFolders(o->output, "-o");
@@ -315,7 +312,6 @@ void addPredictCommand(CLI::App& app) {
   addLipClosureFlag(*cmd, o->noLipClosures);
   addPostfilterFlag(*cmd, o->noPostfilter);
   cmd->callback([o] {
-    applyGlobalOptions();
     namespace fs = std::filesystem;
     if (fs::exists(o->output) && !fs::is_directory(o->output)) fail("-o {}: exists and is not a folder", o->output);
     const std::string poseModel = o->model == "posegan" ? shippedPoseModel(o->speaker, "--speaker", "--pose-model FILE")

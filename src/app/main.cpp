@@ -12,6 +12,7 @@
 #include <string>
 
 #include "src/app/commands.h"
+#include "src/app/encoding_options.h"
 #include "src/audio/audio_decoder.h"
 #include "src/core/atomic_output.h"
 #include "src/core/error.h"
@@ -92,6 +93,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", g.seed, "Seed of every random choice; same seed, same output")
       ->each([&g](const std::string&) { g.seedGiven = true; });
 
+  // --quiet and --verbose take effect once, after parsing, before any command runs.
+  app.parse_complete_callback([] { applyGlobalOptions(); });
   addSynthCommand(app);
   addRenderCommand(app);
   addExportCommand(app);

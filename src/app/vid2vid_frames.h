@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "src/app/encoding_options.h"
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 #include "src/data/dataset.h"
 #include "vid2vid/vid2vid.h"
 

@@ -1,29 +1,21 @@
-#include "src/app/head_video.h"
+#include "src/pipeline/head_video.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "renderer/image_output.h"
-#include "src/app/commands.h"
-#include "src/app/head_rendering.h"
+#include "src/pipeline/head_rendering.h"
 #include "src/core/error.h"
 #include "src/face/builtin_head.h"
 #include "src/face/model_file.h"
 
 namespace posetalk {
 
-void addSceneOptions(CLI::App& cmd, HeadVideoOptions& o) {
-  cmd.add_option("--scene", o.scene, "A scene file (scenes/*.json); default: the built-in scene");
-  cmd.add_option("-D", o.overrides, "Override a scene key: -D camera.width=256 -D samples=8");
-  cmd.add_option("--model", o.model, "A face model (.ptm) instead of the scene's; 'builtin' for the built-in head");
-}
-
 HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options.scene, options.overrides)) {
   if (!options.model.empty()) scene_.model = options.model;
   model_ = loadModelNamed(scene_.model);
-  const GlobalOptions& g = globalOptions();
-  scene_.render.threads = g.threads;
-  if (g.seedGiven) scene_.render.seed = g.seed;
+  scene_.render.threads = options.threads;
+  if (options.seed) scene_.render.seed = *options.seed;
   std::vector<StaticMesh> props;
   if (scene_.backdrop) props.push_back(*scene_.backdrop);
   if (scene_.shoulders) props.push_back(*scene_.shoulders);

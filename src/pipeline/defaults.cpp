@@ -1,4 +1,4 @@
-#include "src/app/defaults.h"
+#include "src/pipeline/defaults.h"
 
 #include <algorithm>
 #include <cstdlib>

@@ -2,10 +2,9 @@
 // renderer, turning per-frame motion (pose + coefficients) into RGB frames.
 #pragma once
 
-#include <CLI/CLI.hpp>
-
 #include <array>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,10 +19,9 @@ struct HeadVideoOptions {
   std::string scene;                   // a scene file, or "" for the default
   std::vector<std::string> overrides;  // -D key=value
   std::string model;                   // overrides the scene's model if not empty
+  int threads = 0;                     // the renderer's; 0: all cores (the image does not depend on it)
+  std::optional<uint64_t> seed;        // overrides the scene's sample seed if given
 };
-
-// --scene, -D and --model on a command (synth, render).
-void addSceneOptions(CLI::App& cmd, HeadVideoOptions& options);
 
 class HeadVideo {
  public:

@@ -1,4 +1,4 @@
-#include "src/app/head_rendering.h"
+#include "src/pipeline/head_rendering.h"
 
 #include <cmath>
 

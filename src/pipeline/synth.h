@@ -1,0 +1,64 @@
+// `posetalk synth` as a library call: speech in, an MP4 (and the exports of
+// the same take) out. The CLI, the tests and the benchmarks all call this.
+//
+// The stages, in one direction: the sound track the video will carry is
+// encoded first (the models listen to it, see TemporarySoundTrack), the whole
+// motion is computed up front (a few hundred bytes a frame), and then frames
+// stream: a render thread makes frame i+1 (pose and face -> vertices ->
+// ray-traced image -> 8-bit sRGB -> vid2vid if asked) while the caller's
+// thread encodes frame i, through a queue of a few frames, so memory does not
+// grow with the audio's length. Frames are made in order on one thread and
+// the renderer's pixels do not depend on its thread count, so the bytes are
+// the same for any `threads`.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "src/pipeline/defaults.h"
+#include "src/pipeline/head_video.h"
+#include "src/pipeline/mux.h"
+
+namespace posetalk {
+
+struct SynthOptions {
+  std::string audio;  // any file FFmpeg reads; empty: `text` spoken by espeak-ng
+  std::string text;   // empty too: the bundled sample speech
+  std::string output;  // the MP4
+  std::string speaker = kDefaultSpeaker;
+  // posegan (the shipped model of `speaker`), mean, random, nn, cnn, or a .pose file.
+  std::string poseModel = "posegan";
+  std::string data;  // the dataset random and nn draw on
+  // pgface (shipped), loudness (the jaw follows the loudness, any head), or a .face file.
+  std::string faceModel = "pgface";
+  std::string vid2vid;               // a generator refining every frame, or empty
+  std::vector<std::string> exports;  // take.glb, take.csv, obj/frame.####.obj
+  HeadVideoOptions video;            // scene, -D overrides, model; threads and seed are set from below
+  int width = 0, height = 0;         // 0: the scene's
+  bool lipClosures = true, postfilter = true;
+  EncodingOptions encoding;
+  int threads = 0;              // 0: all cores
+  std::optional<uint64_t> seed;  // PoseGAN's take and the renderer's samples; unset: 0 and the scene's
+  std::string progressLabel;    // empty: no progress bar
+};
+
+struct SynthResult {
+  int64_t frames = 0;
+  double videoSeconds = 0;
+  std::string poseSource, faceSource;  // what drove the motion, for a message
+  std::vector<std::string> exportSummary;
+  // Wall time of each stage, in seconds. Rendering runs beside encoding:
+  // `rendering` is the render thread's busy time, `waitingForFrames` how
+  // long the encoder waited for it, `total` everything from the start.
+  double soundTrack = 0, motion = 0, rendering = 0, encoding = 0, waitingForFrames = 0, total = 0;
+  double peakMemoryMB = 0;
+};
+
+// Checks the scene, model, exports and generator before any work; throws
+// Error naming the option or file on bad input, leaving nothing at `output`
+// or the export paths.
+SynthResult synthesize(const SynthOptions& options);
+
+}  // namespace posetalk
