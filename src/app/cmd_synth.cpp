@@ -14,6 +14,8 @@
 #include "src/app/commands.h"
 #include "src/app/encoding_options.h"
 #include "src/core/progress.h"
+#include "src/core/error.h"
+#include "src/pipeline/batch.h"
 #include "src/pipeline/defaults.h"
 #include "src/pipeline/synth.h"
 
@@ -42,6 +44,8 @@ void addSynthCommand(CLI::App& app) {
   auto o = std::make_shared<SynthOptions>();
   auto noLipClosures = std::make_shared<bool>(false), noPostfilter = std::make_shared<bool>(false),
        stats = std::make_shared<bool>(false);
+  auto batch = std::make_shared<BatchOptions>();
+  batch->report = "batch-report.csv";
   CLI::App* cmd = app.add_subcommand(
       "synth",
       "Speech in, talking-head MP4 out: audio -> head motion -> ray-traced frames -> MP4,\n"
@@ -51,7 +55,7 @@ void addSynthCommand(CLI::App& app) {
       "Motion: PoseGAN's head poses in the chosen speaker's style and PGFace's face, from\n"
       "the shipped models (models/), or models you trained.");
   addSpeechOptions(*cmd, o->audio, o->text, "Any audio or video file FFmpeg reads");
-  cmd->add_option("-o,--output", o->output, "The MP4 to write")->required();
+  CLI::Option* output = cmd->add_option("-o,--output", o->output, "The MP4 to write");
   cmd->add_option("--speaker", o->speaker, "Whose head motion: a speaker of the pose model (shipped: ada, boris, chen, dana, emil)")
       ->capture_default_str();
   cmd->add_option("--pose-model", o->poseModel,
@@ -82,14 +86,44 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
   addEncodingOptions(*cmd, o->encoding);
+  CLI::Option* jobs =
+      cmd->add_option("--batch", batch->jobs,
+                      "Many videos from one process: a CSV with a header naming its columns, any of audio, text,\n"
+                      "output (required), speaker, scene, model, pose_model, face_model, seed, overrides (-D\n"
+                      "values separated by ';'); the other options here apply to every row. Relative paths are\n"
+                      "the CSV's folder's. A failed row is reported and the others still run; exit 1 if any failed")
+          ->excludes(output)
+          ->excludes("--audio")
+          ->excludes("--text")
+          ->excludes("--export");
+  cmd->add_option("--report", batch->report, "With --batch: the report, a row per item (item, output, status, seconds, frames, error)")
+      ->needs(jobs)
+      ->capture_default_str();
+  cmd->add_flag("--resume", batch->resume, "With --batch: skip the items whose video exists and decodes")->needs(jobs);
+  cmd->add_option("--jobs", batch->parallel, "With --batch: items made at once (each on its share of the cores)")
+      ->needs(jobs)
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
 
-  cmd->callback([o, noLipClosures, noPostfilter, stats] {
+  cmd->callback([o, noLipClosures, noPostfilter, stats, batch] {
     SynthOptions options = *o;
     options.lipClosures = !*noLipClosures;
     options.postfilter = !*noPostfilter;
     const GlobalOptions& g = globalOptions();
     options.threads = g.threads;
     if (g.seedGiven) options.seed = g.seed;
+    if (!batch->jobs.empty()) {
+      batch->defaults = options;
+      const BatchSummary b = runBatch(*batch);
+      if (!ProgressBar::quiet()) {
+        std::fprintf(stderr, "synth --batch: %d written, %d skipped (already there), %d failed; report %s\n", b.done,
+                     b.skipped, b.failed, batch->report.c_str());
+      }
+      if (b.failed > 0) fail("--batch {}: {} of {} items failed (listed above and in {})", batch->jobs, b.failed,
+                             b.done + b.skipped + b.failed, batch->report);
+      return;
+    }
+    if (options.output.empty()) failUsage("-o: required (the MP4 to write), or give --batch jobs.csv");
     options.progressLabel = "synth";
     const SynthResult r = synthesize(options);
     if (!ProgressBar::quiet()) {

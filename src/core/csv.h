@@ -23,6 +23,45 @@ inline std::vector<std::string> splitCsvLine(const std::string& line) {
   return out;
 }
 
+// One line of RFC 4180 CSV: cells may be quoted ("Hello, world." or
+// "say ""hi"""), so a text with commas fits in one cell; unquoted cells are
+// trimmed as above. False if a quote is left open (a cell spanning lines is
+// not supported).
+inline bool splitQuotedCsvLine(const std::string& line, std::vector<std::string>& cells) {
+  cells.clear();
+  size_t i = 0;
+  const size_t n = line.size();
+  while (true) {
+    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+    std::string cell;
+    if (i < n && line[i] == '"') {
+      bool closed = false;
+      for (++i; i < n; ++i) {
+        if (line[i] != '"') {
+          cell += line[i];
+        } else if (i + 1 < n && line[i + 1] == '"') {
+          cell += '"', ++i;
+        } else {
+          closed = true, ++i;
+          break;
+        }
+      }
+      if (!closed) return false;
+      while (i < n && line[i] != ',') {
+        if (line[i] != ' ' && line[i] != '\t' && line[i] != '\r') return false;  // text after the closing quote
+        ++i;
+      }
+    } else {
+      const size_t end = line.find(',', i);
+      cell = trimCsvCell(line.substr(i, end == std::string::npos ? std::string::npos : end - i));
+      i = end == std::string::npos ? n : end;
+    }
+    cells.push_back(cell);
+    if (i >= n) return true;
+    ++i;  // the comma
+  }
+}
+
 // The cell as a finite number; false for anything else (empty, text, nan, inf).
 inline bool parseCsvNumber(const std::string& cell, double& value) {
   char* end = nullptr;

@@ -99,14 +99,38 @@ constexpr size_t kFramesAhead = 3;
 
 }  // namespace
 
-SynthResult synthesize(const SynthOptions& o) {
+struct SynthSession::Entry {
+  HeadVideoOptions options;
+  std::unique_ptr<HeadVideo> head;
+};
+
+SynthSession::SynthSession() = default;
+SynthSession::~SynthSession() = default;
+
+HeadVideo& SynthSession::head(const HeadVideoOptions& o) {
+  for (const auto& e : heads_) {
+    const HeadVideoOptions& k = e->options;
+    if (k.scene == o.scene && k.overrides == o.overrides && k.model == o.model && k.threads == o.threads && k.seed == o.seed) {
+      return *e->head;
+    }
+  }
+  auto e = std::make_unique<Entry>();
+  e->head = std::make_unique<HeadVideo>(o);  // fails before anything is kept
+  e->options = o;
+  heads_.push_back(std::move(e));
+  return *heads_.back()->head;
+}
+
+SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   const Clock::time_point start = Clock::now();
   HeadVideoOptions video = o.video;
   video.threads = o.threads;
   video.seed = o.seed;
   if (o.width) video.overrides.push_back("camera.width=" + std::to_string(o.width));
   if (o.height) video.overrides.push_back("camera.height=" + std::to_string(o.height));
-  HeadVideo head(video);                          // a bad scene or model fails here, before any work
+  std::unique_ptr<HeadVideo> own;
+  // A bad scene or model fails here, before any work.
+  HeadVideo& head = session ? session->head(video) : *(own = std::make_unique<HeadVideo>(video));
   MotionExports exports(o.exports, "--export");  // and a bad or unwritable export
   const int width = head.scene().render.camera.width, height = head.scene().render.camera.height;
   std::unique_ptr<Vid2VidGenerator> refine;

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -56,9 +57,24 @@ struct SynthResult {
   double peakMemoryMB = 0;
 };
 
+// What several syntheses in one process share (synth --batch): the heads
+// (scene, face model and renderer; the built-in head takes about a second to
+// make), kept by their options. One per thread: a head renders one frame at
+// a time.
+class SynthSession {
+ public:
+  SynthSession();
+  ~SynthSession();
+  HeadVideo& head(const HeadVideoOptions& options);
+
+ private:
+  struct Entry;
+  std::vector<std::unique_ptr<Entry>> heads_;
+};
+
 // Checks the scene, model, exports and generator before any work; throws
 // Error naming the option or file on bad input, leaving nothing at `output`
-// or the export paths.
-SynthResult synthesize(const SynthOptions& options);
+// or the export paths. With a session, its heads are used and kept.
+SynthResult synthesize(const SynthOptions& options, SynthSession* session = nullptr);
 
 }  // namespace posetalk
