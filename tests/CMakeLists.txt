@@ -63,3 +63,10 @@ add_test(NAME Fuzz.EveryFormatFor30sUnderSanitizers
          COMMAND sh ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh 30 npy pose_csv ptm model_header deep3d_mat scene)
 set_tests_properties(Fuzz.EveryFormatFor30sUnderSanitizers PROPERTIES
                      ENVIRONMENT "POSETALK_FUZZ_BUILD=${CMAKE_BINARY_DIR}/fuzz-build;POSETALK_FUZZ_SEED=1" TIMEOUT 2400)
+
+# Installed like a tool: `cmake --install` into a scratch prefix, and the
+# installed binary run from elsewhere finds its models and scenes in
+# PREFIX/share/posetalk (tests/install_test.sh; about 20 s).
+add_test(NAME Install.PrefixRunsFromItsOwnDataFolder
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_COMMAND})
+set_tests_properties(Install.PrefixRunsFromItsOwnDataFolder PROPERTIES TIMEOUT 120)

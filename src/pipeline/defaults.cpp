@@ -14,8 +14,26 @@
 
 namespace posetalk {
 
+std::string installedDataDirectory() {
+#ifdef POSETALK_DATA_FROM_BIN
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec || !exe.is_absolute()) return "";
+  const fs::path dir = (exe.parent_path() / POSETALK_DATA_FROM_BIN).lexically_normal();
+  if (fs::is_directory(dir, ec)) return dir.string();
+#endif
+  return "";
+}
+
 std::string modelsDirectory() {
-  if (const char* env = std::getenv("POSETALK_MODELS")) return env;
+  namespace fs = std::filesystem;
+  if (const char* env = std::getenv("POSETALK_MODELS"); env && *env) return env;
+  if (const std::string installed = installedDataDirectory(); !installed.empty()) {
+    std::error_code ec;
+    const fs::path models = fs::path(installed) / "models";
+    if (fs::is_directory(models, ec)) return models.string();
+  }
 #ifdef POSETALK_MODELS_DIR
   return POSETALK_MODELS_DIR;
 #else

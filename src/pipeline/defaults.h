@@ -14,7 +14,14 @@ namespace posetalk {
 // The speaker every command defaults to (one of the shipped models').
 inline constexpr const char* kDefaultSpeaker = "ada";
 
-// Where the shipped models are: $POSETALK_MODELS, else the source tree's models/.
+// posetalk's installed data folder, <the binary's folder>/../share/posetalk,
+// where `cmake --install` and the .deb put models/, scenes/ and data/; "" when
+// there is none (posetalk run from its build folder, build/posetalk).
+std::string installedDataDirectory();
+
+// Where the shipped models are, the first of: $POSETALK_MODELS; the installed
+// data folder's models/ (an installed posetalk); the source tree's models/
+// (posetalk run from its build folder).
 std::string modelsDirectory();
 
 // The path of a shipped model file (e.g. "pgface.face"); throws Error naming
