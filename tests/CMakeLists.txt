@@ -18,7 +18,7 @@ endfunction()
 posetalk_test(core_test core_test.cpp)
 posetalk_test(audio_test audio_decoder_test.cpp phonetic_features_test.cpp)
 posetalk_test(video_test mp4_writer_test.cpp av_sync_test.cpp)
-posetalk_test(cli_test cli_test.cpp newcomer_test.cpp usage_errors_test.cpp thread_counts_test.cpp batch_test.cpp)
+posetalk_test(cli_test cli_test.cpp newcomer_test.cpp usage_errors_test.cpp thread_counts_test.cpp batch_test.cpp chunks_test.cpp)
 target_compile_definitions(cli_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # The README's "Using it" section, top to bottom on a fresh clone: about 5
 # minutes on 2 cores (half of it scripts/evaluate-human-speech.sh), so a longer timeout.

@@ -45,6 +45,7 @@ void addSynthCommand(CLI::App& app) {
   auto noLipClosures = std::make_shared<bool>(false), noPostfilter = std::make_shared<bool>(false),
        stats = std::make_shared<bool>(false);
   auto batch = std::make_shared<BatchOptions>();
+  auto frames = std::make_shared<std::string>();
   batch->report = "batch-report.csv";
   CLI::App* cmd = app.add_subcommand(
       "synth",
@@ -86,6 +87,10 @@ void addSynthCommand(CLI::App& app) {
   cmd->add_option("--width", o->width, "Frame width (overrides camera.width)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", o->height, "Frame height (overrides camera.height)")->check(CLI::Range(16, 8192));
   addEncodingOptions(*cmd, o->encoding);
+  cmd->add_option("--frames", *frames,
+                  "Only these frames of the whole video, e.g. 1-900 or 901- (to the end), with their stretch\n"
+                  "of the sound: chunks for a render farm, joined by `posetalk mux --concat` into the video one\n"
+                  "run would make (docs/farm.md)");
   CLI::Option* jobs =
       cmd->add_option("--batch", batch->jobs,
                       "Many videos from one process: a CSV with a header naming its columns, any of audio, text,\n"
@@ -105,8 +110,10 @@ void addSynthCommand(CLI::App& app) {
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
 
-  cmd->callback([o, noLipClosures, noPostfilter, stats, batch] {
+  cmd->callback([o, noLipClosures, noPostfilter, stats, batch, frames] {
     SynthOptions options = *o;
+    if (!frames->empty() && !batch->jobs.empty()) failUsage("--frames: not with --batch (a batch item is a whole video)");
+    if (!frames->empty()) options.frames = parseFrameRange(*frames, "--frames");
     options.lipClosures = !*noLipClosures;
     options.postfilter = !*noPostfilter;
     const GlobalOptions& g = globalOptions();

@@ -1,8 +1,11 @@
 #include "src/app/encoding_options.h"
 
+#include <regex>
+
 #include "src/app/commands.h"
 #include "src/core/progress.h"
 #include "src/audio/audio_decoder.h"
+#include "src/core/error.h"
 #include "src/video/mp4_writer.h"
 
 namespace posetalk {
@@ -33,6 +36,20 @@ HeadVideoOptions withGlobalOptions(HeadVideoOptions options) {
   options.threads = g.threads;
   if (g.seedGiven) options.seed = g.seed;
   return options;
+}
+
+FrameRange parseFrameRange(const std::string& text, const std::string& option) {
+  std::smatch m;
+  if (!std::regex_match(text, m, std::regex(R"((\d{1,15})(-(\d{0,15}))?)"))) {
+    failUsage("{} {}: expected a frame range such as 1-300, 301- (to the end) or 12", option, text);
+  }
+  FrameRange r;
+  const int64_t first = std::stoll(m[1].str());
+  const int64_t last = !m[2].matched ? first : m[3].length() ? std::stoll(m[3].str()) : INT64_MAX;
+  if (first < 1 || last < first) failUsage("{} {}: frames are numbered from 1, and the range must not run backwards", option, text);
+  r.first = first - 1;
+  r.end = last;  // frames first..last (1-based) are [first - 1, last) 0-based
+  return r;
 }
 
 void applyGlobalOptions() {

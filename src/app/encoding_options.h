@@ -19,6 +19,10 @@ void addSceneOptions(CLI::App& cmd, HeadVideoOptions& options);
 // them as options, not from globals).
 HeadVideoOptions withGlobalOptions(HeadVideoOptions options);
 
+// "A-B", "A-" (to the end) or "A": frames numbered from 1, as render's
+// --frames; 0-based [first, end) for the pipeline. Throws a UsageError naming `option`.
+FrameRange parseFrameRange(const std::string& text, const std::string& option);
+
 // Applies --quiet/--verbose; called once, by main, before any command runs.
 void applyGlobalOptions();
 

@@ -3,9 +3,11 @@
 #pragma once
 
 #include <functional>
+#include <vector>
 #include <string>
 
 #include "src/core/atomic_output.h"
+#include "src/video/av_sync.h"
 #include "src/video/mp4_writer.h"
 
 namespace posetalk {
@@ -24,6 +26,7 @@ struct MuxJob {
   int width = 0, height = 0;
   EncodingOptions encoding;
   std::string progressLabel;  // empty: no progress bar
+  FrameRange frames;          // a chunk of the timeline (synth --frames); default: all of it
   // Frame i as width*height*3 RGB bytes; `audio` is the sound of the frame's
   // last 1/fps seconds and before (for frames drawn from the audio).
   std::function<const uint8_t*(int64_t i)> frameAt;
@@ -40,6 +43,26 @@ struct MuxResult {
 // Opens the audio (failing early on bad input), the output (failing early on
 // an unwritable folder), writes everything and renames the MP4 into place.
 MuxResult runMux(const MuxJob& job);
+
+// `posetalk mux --concat`: MP4s that are chunks of one timeline (synth
+// --frames of one run, or any MP4s encoded with the same settings) joined in
+// order into one, the video packets copied as they are (no re-encoding: each
+// part starts with a keyframe) and the sound encoded once: from `audioPath`
+// if given (the speech the chunks were made from, so the sound is the whole
+// run's, bit for bit), else each part's own sound decoded, exactly its
+// frames' share of the timeline's samples.
+struct ConcatJob {
+  std::vector<std::string> parts;
+  std::string outputPath;
+  std::string audioPath;  // empty: the parts' own sound
+  int audioBitrateKbps = 160;
+  std::string progressLabel;
+};
+
+// Throws Error naming the part that is missing, unreadable, not H.264,
+// encoded unlike the first (other parameter sets or rate), or without a
+// keyframe first; nothing is written then.
+MuxResult concatenateVideos(const ConcatJob& job);
 
 // The sound track runMux writes for `audioPath` with `encoding` (the same
 // AAC, bit for bit), alone in a temporary MP4 with a 16x16 picture, removed

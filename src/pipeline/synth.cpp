@@ -133,6 +133,10 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   HeadVideo& head = session ? session->head(video) : *(own = std::make_unique<HeadVideo>(video));
   MotionExports exports(o.exports, "--export");  // and a bad or unwritable export
   const int width = head.scene().render.camera.width, height = head.scene().render.camera.height;
+  const bool chunk = o.frames.first > 0 || o.frames.end != INT64_MAX;
+  if (chunk && !o.vid2vid.empty()) {
+    failUsage("--frames: not with --vid2vid (a generated frame depends on every frame before it)");
+  }
   std::unique_ptr<Vid2VidGenerator> refine;
   if (!o.vid2vid.empty()) {
     refine = std::make_unique<Vid2VidGenerator>(o.vid2vid);
@@ -181,8 +185,10 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   std::thread renderer([&] {
     try {
       std::vector<uint8_t> rendered;
-      for (int64_t i = 0;; ++i) {
-        FrameSlot* slot = ring.acquire(i);
+      // The loudness-driven jaw follows the sound with some lag: step it through the frames before a chunk.
+      for (int64_t i = 0; jaw && i < o.frames.first; ++i) jaw->frame(i);
+      for (int64_t i = o.frames.first;; ++i) {
+        FrameSlot* slot = ring.acquire(i - o.frames.first);
         if (!slot) return;
         const Clock::time_point frameStart = Clock::now();
         const FrameMotion m = motion.frame(i);
@@ -197,7 +203,7 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
           toSrgb8(frame, slot->rgb);
         }
         renderBusy += since(frameStart);
-        ring.publish(i);
+        ring.publish(i - o.frames.first);
       }
     } catch (...) {
       ring.fail(std::current_exception());
@@ -224,11 +230,13 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   job.height = height;
   job.encoding = o.encoding;
   job.progressLabel = o.progressLabel;
+  job.frames = o.frames;
   job.frameAt = [&](int64_t i) {
-    if (i > 0) ring.release(i - 1);  // the writer has converted frame i - 1
-    const FrameSlot& slot = ring.take(i, result.waitingForFrames);
+    const int64_t k = i - o.frames.first;  // the ring counts from the chunk's first frame
+    if (k > 0) ring.release(k - 1);       // the writer has converted the frame before
+    const FrameSlot& slot = ring.take(k, result.waitingForFrames);
     if (!exports.empty()) {
-      if (i == 0) take.identity = slot.identity;  // one face shape for the whole video
+      if (k == 0) take.identity = slot.identity;  // one face shape for the whole video
       take.add(slot.pose, slot.expression);
     }
     return slot.rgb.data();

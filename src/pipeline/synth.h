@@ -40,6 +40,11 @@ struct SynthOptions {
   int width = 0, height = 0;         // 0: the scene's
   bool lipClosures = true, postfilter = true;
   EncodingOptions encoding;
+  // A chunk of the video (render farms): frames [first, end) of the whole
+  // timeline, 0-based, with their stretch of the sound. Its frames are the
+  // whole run's, bit for bit (the motion is computed for all of the speech);
+  // `posetalk mux --concat` joins the chunks.
+  FrameRange frames;
   int threads = 0;              // 0: all cores
   std::optional<uint64_t> seed;  // PoseGAN's take and the renderer's samples; unset: 0 and the scene's
   std::string progressLabel;    // empty: no progress bar

@@ -158,6 +158,10 @@ struct Mp4Writer::Impl {
     sws_setColorspaceDetails(sws, bt709, 1, bt709, 0, 0, 1 << 16, 1 << 16);
   }
 
+  // The video stream of `from`, copied: its codec parameters (and so its
+  // SPS/PPS), its size and rate.
+  void openCopiedVideo(const EncodedVideoReader& from);
+
   void openAudio() {
     const AVCodec* aac = avcodec_find_encoder(AV_CODEC_ID_AAC);
     if (!aac) fail("this FFmpeg has no AAC encoder");
@@ -208,7 +212,81 @@ struct Mp4Writer::Impl {
   }
 };
 
-Mp4Writer::Mp4Writer(const std::string& path, const Mp4WriterSettings& settings) {
+struct EncodedVideoReader::Impl {
+  std::string path, parameterSets;
+  AVFormatContext* format = nullptr;
+  AVPacket* packet = nullptr;
+  int stream = -1;
+  bool current = false;
+  ~Impl() {
+    av_packet_free(&packet);
+    avformat_close_input(&format);
+  }
+};
+
+EncodedVideoReader::EncodedVideoReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  Impl& d = *impl_;
+  d.path = path;
+  int rc = avformat_open_input(&d.format, path.c_str(), nullptr, nullptr);
+  if (rc < 0) fail("{}: cannot open: {}", path, avError(rc));
+  rc = avformat_find_stream_info(d.format, nullptr);
+  if (rc < 0) fail("{}: cannot read its streams: {}", path, avError(rc));
+  for (unsigned i = 0; i < d.format->nb_streams; ++i) {
+    if (d.format->streams[i]->codecpar->codec_type == AVMEDIA_TYPE_VIDEO) {
+      d.stream = int(i);
+      break;
+    }
+  }
+  if (d.stream < 0) fail("{}: has no video stream", path);
+  const AVCodecParameters* p = d.format->streams[d.stream]->codecpar;
+  if (p->codec_id != AV_CODEC_ID_H264) fail("{}: its video is {}, not H.264", path, avcodec_get_name(p->codec_id));
+  if (p->extradata_size <= 0) fail("{}: its H.264 stream has no parameter sets in the header (not an MP4 posetalk wrote?)", path);
+  d.parameterSets.assign(reinterpret_cast<const char*>(p->extradata), size_t(p->extradata_size));
+  d.packet = av_packet_alloc();
+}
+
+EncodedVideoReader::~EncodedVideoReader() = default;
+
+const std::string& EncodedVideoReader::path() const { return impl_->path; }
+int EncodedVideoReader::width() const { return impl_->format->streams[impl_->stream]->codecpar->width; }
+int EncodedVideoReader::height() const { return impl_->format->streams[impl_->stream]->codecpar->height; }
+FrameRate EncodedVideoReader::fps() const {
+  const AVRational r = impl_->format->streams[impl_->stream]->avg_frame_rate;
+  return r.num > 0 && r.den > 0 ? FrameRate{r.num, r.den} : FrameRate{};
+}
+const std::string& EncodedVideoReader::parameterSets() const { return impl_->parameterSets; }
+
+bool EncodedVideoReader::next() {
+  Impl& d = *impl_;
+  for (;;) {
+    av_packet_unref(d.packet);
+    const int rc = av_read_frame(d.format, d.packet);
+    if (rc == AVERROR_EOF) return d.current = false;
+    if (rc < 0) fail("{}: cannot read: {}", d.path, avError(rc));
+    if (d.packet->stream_index == d.stream) return d.current = true;
+  }
+}
+
+bool EncodedVideoReader::keyframe() const { return impl_->current && (impl_->packet->flags & AV_PKT_FLAG_KEY); }
+
+void Mp4Writer::Impl::openCopiedVideo(const EncodedVideoReader& from) {
+  const AVStream* in = from.impl_->format->streams[from.impl_->stream];
+  videoStream = avformat_new_stream(format, nullptr);
+  int rc = avcodec_parameters_copy(videoStream->codecpar, in->codecpar);
+  if (rc < 0) writeFailed("copying the video stream's parameters", rc);
+  videoStream->codecpar->codec_tag = 0;  // the muxer picks its own (avc1)
+  videoStream->time_base = AVRational{s.fps.den, s.fps.num};
+  videoStream->avg_frame_rate = AVRational{s.fps.num, s.fps.den};
+  videoStream->sample_aspect_ratio = in->sample_aspect_ratio;
+}
+
+Mp4Writer::Mp4Writer(const std::string& path, const Mp4WriterSettings& given) {
+  Mp4WriterSettings settings = given;
+  if (settings.copyVideoFrom) {
+    settings.width = settings.copyVideoFrom->width();
+    settings.height = settings.copyVideoFrom->height();
+    settings.fps = settings.copyVideoFrom->fps();
+  }
   validateEncoderSettings(settings);
   POSETALK_CHECK(settings.width > 0 && settings.height > 0);
   POSETALK_CHECK(settings.audioChannels >= 0 && settings.audioChannels <= 2);
@@ -221,7 +299,11 @@ Mp4Writer::Mp4Writer(const std::string& path, const Mp4WriterSettings& settings)
   int rc = avformat_alloc_output_context2(&d.format, nullptr, "mp4", d.output.temp().c_str());
   if (rc < 0) d.writeFailed("creating the MP4", rc);
   d.format->flags |= AVFMT_FLAG_BITEXACT;  // no library version strings in the file
-  d.openVideo();
+  if (settings.copyVideoFrom) {
+    d.openCopiedVideo(*settings.copyVideoFrom);
+  } else {
+    d.openVideo();
+  }
   if (settings.audioChannels > 0) d.openAudio();
   d.packet = av_packet_alloc();
 
@@ -238,7 +320,7 @@ Mp4Writer::~Mp4Writer() = default;
 
 void Mp4Writer::writeFrame(const uint8_t* rgb, ptrdiff_t stride) {
   Impl& d = *impl_;
-  POSETALK_CHECK(!d.finished);
+  POSETALK_CHECK(!d.finished && d.video);
   const int w = d.s.width, h = d.s.height;
   if (w != d.paddedWidth || h != d.paddedHeight) {
     // Pad by repeating the last column/row, so the encoder sees no hard edge.
@@ -262,6 +344,28 @@ void Mp4Writer::writeFrame(const uint8_t* rgb, ptrdiff_t stride) {
   d.encode(d.video, d.videoStream, d.yuv);
 }
 
+void Mp4Writer::writeVideoPacket(const EncodedVideoReader& reader, int64_t frameOffset) {
+  Impl& d = *impl_;
+  POSETALK_CHECK(!d.finished && !d.video && reader.impl_->current);
+  const AVRational in = reader.impl_->format->streams[reader.impl_->stream]->time_base;
+  const AVRational frame{d.s.fps.den, d.s.fps.num};
+  av_packet_unref(d.packet);
+  int rc = av_packet_ref(d.packet, reader.impl_->packet);
+  if (rc < 0) d.writeFailed("copying a packet", rc);
+  // In frames of this video, shifted to where the part starts in it.
+  auto shift = [&](int64_t t) {
+    return t == AV_NOPTS_VALUE ? t : av_rescale_q(av_rescale_q(t, in, frame) + frameOffset, frame, d.videoStream->time_base);
+  };
+  d.packet->pts = shift(d.packet->pts);
+  d.packet->dts = shift(d.packet->dts);
+  d.packet->duration = av_rescale_q(1, frame, d.videoStream->time_base);
+  d.packet->pos = -1;
+  d.packet->stream_index = d.videoStream->index;
+  rc = av_interleaved_write_frame(d.format, d.packet);
+  if (rc < 0) d.writeFailed("writing", rc);
+  ++d.frames;
+}
+
 void Mp4Writer::writeAudio(const float* interleaved, size_t frames) {
   Impl& d = *impl_;
   POSETALK_CHECK(!d.finished);
@@ -283,7 +387,7 @@ void Mp4Writer::finish() {
     d.encodeStagedAudio(true);
     d.encode(d.audio, d.audioStream, nullptr);
   }
-  d.encode(d.video, d.videoStream, nullptr);
+  if (d.video) d.encode(d.video, d.videoStream, nullptr);
   int rc = av_write_trailer(d.format);  // with +faststart, moves the index to the front
   if (rc < 0) d.writeFailed("finishing the MP4", rc);
   rc = avio_closep(&d.format->pb);

@@ -22,6 +22,8 @@ namespace posetalk {
 // it is not a positive rate of at most 1000 fps.
 FrameRate parseFrameRate(const std::string& text, const std::string& option = "--fps");
 
+class EncodedVideoReader;
+
 struct Mp4WriterSettings {
   int width = 0, height = 0;  // of the RGB frames given; odd sizes are padded to even
   FrameRate fps;
@@ -33,6 +35,38 @@ struct Mp4WriterSettings {
   int audioSampleRate = 48000;
   int audioChannels = 1;  // 1 or 2; 0 writes a video without sound
   int audioBitrate = 160000;
+  // Copy this MP4's H.264 stream (its parameters; packets by
+  // writeVideoPacket) instead of encoding frames: width, height, fps, crf,
+  // preset and threads are then its own.
+  const EncodedVideoReader* copyVideoFrom = nullptr;
+};
+
+// The H.264 packets of an MP4's video stream, in decoding order, read
+// without decoding (mux --concat copies them into another MP4).
+class EncodedVideoReader {
+ public:
+  // Throws Error naming `path` if it cannot be opened or has no H.264 stream.
+  explicit EncodedVideoReader(const std::string& path);
+  ~EncodedVideoReader();
+  EncodedVideoReader(const EncodedVideoReader&) = delete;
+  EncodedVideoReader& operator=(const EncodedVideoReader&) = delete;
+
+  const std::string& path() const;
+  int width() const;
+  int height() const;
+  FrameRate fps() const;
+  // The stream's parameter sets (the avcC box: SPS and PPS). Streams with
+  // equal ones were encoded alike, and one's packets decode with the other's.
+  const std::string& parameterSets() const;
+  // Moves to the next packet; false at the end.
+  bool next();
+  // Whether the current packet is a keyframe.
+  bool keyframe() const;
+
+ private:
+  friend class Mp4Writer;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
 };
 
 // Checks crf and preset; throws Error naming the option.
@@ -51,6 +85,9 @@ class Mp4Writer {
 
   // One frame of width x height RGB24 pixels, rows `stride` bytes apart.
   void writeFrame(const uint8_t* rgb, ptrdiff_t stride);
+  // With copyVideoFrom: `reader`'s current packet, as frame `frameOffset`
+  // on of this video (its timestamps shifted by that many frames).
+  void writeVideoPacket(const EncodedVideoReader& reader, int64_t frameOffset);
   // `frames` frames of interleaved float audio at the settings' rate.
   void writeAudio(const float* interleaved, size_t frames);
   // Flushes the encoders, writes the index, and renames the file into place.
