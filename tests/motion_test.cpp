@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <chrono>
@@ -14,6 +15,7 @@
 
 #include "src/core/error.h"
 #include "src/data/dataset.h"
+#include "src/data/pose_csv.h"
 #include "src/data/synthetic_dataset.h"
 #include "src/face/builtin_head.h"
 #include "src/motion/lip_closure.h"
@@ -256,6 +258,75 @@ TEST(PoseGanCli, AKilledTrainingResumes) {
   ASSERT_EQ(resumed.exitCode, 0) << resumed.err;
   EXPECT_NE(resumed.err.find("resuming at epoch"), std::string::npos) << resumed.err;
   EXPECT_EQ(test::readFile(model), test::readFile(dir / "whole.pose"));
+}
+
+// Data-parallel training (issue 18 item 4): two processes, each half of
+// every batch, give the one-process model; a killed two-process run resumes.
+TEST(PoseGanCli, TwoProcessesTrainTheOneProcessModelAndResume) {
+  test::ScratchDir dir;
+  // 12 steps of 9 windows (5 + 4 in two processes). A GAN's training
+  // amplifies rounding: over hundreds of steps two runs drift apart as they
+  // do between thread counts (1.5% in validation loss after 150 steps here),
+  // so equality is asserted over a short run.
+  const std::string common = "train posegan --data " + quote(dataset()) + " --window 32 --width 8 --stride 4 --batch 9 "
+                             "--lr 1e-3 --threads 1 --seed 3 ";
+  std::string args = common + "--epochs 3 --max-windows 36 ";
+  ASSERT_EQ(test::posetalk(args + "-q -o " + quote(dir / "one.pose")).exitCode, 0);
+  const int port = 20000 + int(getpid() % 20000);
+  // Both ranks in the background of one shell; its exit code is rank 0's or rank 1's failure.
+  auto twoProcesses = [&](const std::string& model, int p, const std::string& pidFile) {
+    const std::string base = std::string(POSETALK_BIN) + " " + args + "-o " + quote(model) +
+                             " --world-size 2 --master-port " + std::to_string(p);
+    return "( " + base + " --rank 1 2> " + quote(model + ".err1") + " & echo $! > " + quote(pidFile + "1") + "; " +
+           base + " --rank 0 2> " + quote(model + ".err0") + " & echo $! > " + quote(pidFile + "0") + "; wait )";
+  };
+  const test::CommandResult two = test::run(twoProcesses(dir / "two.pose", port, dir / "pid"));
+  ASSERT_EQ(two.exitCode, 0) << test::readFile(dir / "two.pose.err0") << test::readFile(dir / "two.pose.err1");
+  auto validationLoss = [](const std::string& model) {
+    const test::CommandResult r = test::posetalk("model info " + quote(model));
+    const size_t at = r.out.find("validation loss ");
+    EXPECT_NE(at, std::string::npos) << r.out;
+    return at == std::string::npos ? -1.0 : std::stod(r.out.substr(at + 16));
+  };
+  const double one = validationLoss(dir / "one.pose"), parallel = validationLoss(dir / "two.pose");
+  EXPECT_NEAR(parallel, one, 1e-4 * one) << "2 processes vs 1, the same global batch of 9 (5 + 4 windows)";
+  // The motion they make: the same to the CSV's precision, give or take rounding.
+  const std::string speech = dir / "speech.wav";
+  test::ffmpeg("-f lavfi -i sine=frequency=180:duration=3 -ar 16000 " + quote(speech));
+  for (const char* m : {"one", "two"}) {
+    ASSERT_EQ(test::posetalk("-q predict --audio " + quote(speech) + " --pose-model " + quote(dir / (m + std::string(".pose"))) +
+                             " --speaker ada -o " + quote(dir / m) + "/")
+                  .exitCode,
+              0);
+  }
+  const PoseSequence a = readPoseCsv(dir / "one/poses.csv"), b = readPoseCsv(dir / "two/poses.csv");
+  ASSERT_EQ(a.poses.size(), b.poses.size());
+  double worst = 0;
+  for (size_t i = 0; i < a.poses.size(); ++i) {
+    worst = std::max({worst, std::abs(double(a.poses[i].pitch) - b.poses[i].pitch),
+                      std::abs(double(a.poses[i].yaw) - b.poses[i].yaw), std::abs(double(a.poses[i].roll) - b.poses[i].roll)});
+  }
+  EXPECT_LT(worst, 2e-4) << "radians";
+  EXPECT_FALSE(fs::exists(dir / "two.pose.ckpt"));
+
+  // Both ranks killed after a checkpoint, then run again: rank 0 resumes and
+  // the model is the uninterrupted two-process one (a longer run, to be
+  // killed in the middle of).
+  args = common + "--epochs 6 ";
+  ASSERT_EQ(test::run(twoProcesses(dir / "whole.pose", port + 3, dir / "wpid")).exitCode, 0);
+  const std::string killed = dir / "killed.pose";
+  test::Background run("sh -c " + quote(twoProcesses(killed, port + 1, dir / "kpid")));
+  ASSERT_TRUE(test::waitUntil([&] { return fs::exists(killed + ".ckpt") || !run.running(); }, 60)) << "no checkpoint";
+  test::run("kill -9 $(cat " + quote(dir / "kpid0") + ") $(cat " + quote(dir / "kpid1") + ") 2> /dev/null");
+  ASSERT_TRUE(test::waitUntil([&] { return !run.running(); }, 20));
+  ASSERT_FALSE(fs::exists(killed)) << "the run finished before it could be killed";
+  const test::CommandResult resumed = test::run(twoProcesses(killed, port + 2, dir / "rpid"));
+  ASSERT_EQ(resumed.exitCode, 0) << test::readFile(killed + ".err0") << test::readFile(killed + ".err1");
+  EXPECT_NE(test::readFile(killed + ".err0").find("resuming at epoch"), std::string::npos) << test::readFile(killed + ".err0");
+  EXPECT_EQ(test::readFile(killed), test::readFile(dir / "whole.pose"));
+  // A rank beyond the world is a usage error.
+  const test::CommandResult bad = test::posetalk(args + "-o " + quote(dir / "x.pose") + " --world-size 2 --rank 2");
+  EXPECT_EQ(bad.exitCode, 2) << bad.err;
 }
 
 }  // namespace

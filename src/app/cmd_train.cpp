@@ -159,6 +159,35 @@ void addVid2Vid(CLI::App& train) {
   });
 }
 
+// --world-size, --rank, --master-addr, --master-port: data-parallel training
+// (src/motion/data_parallel.h), over what the environment says (torchrun's
+// variables, or Slurm's under srun).
+struct ParallelFlags {
+  int world = 0, rank = -1, port = 0;
+  std::string addr;
+};
+
+void addParallelOptions(CLI::App& cmd, ParallelFlags& f) {
+  cmd.add_option("--world-size", f.world,
+                 "Train across this many processes, each a share of every batch (default: $WORLD_SIZE, or\n"
+                 "$SLURM_NTASKS under srun, else 1); the model is the one-process model with the same --batch")
+      ->check(CLI::Range(1, 4096));
+  cmd.add_option("--rank", f.rank, "This process's rank, 0 to world size - 1 (default: $RANK or $SLURM_PROCID); rank 0 writes")
+      ->check(CLI::Range(0, 4095));
+  cmd.add_option("--master-addr", f.addr, "Where rank 0 listens for the others (default: $MASTER_ADDR, else 127.0.0.1)");
+  cmd.add_option("--master-port", f.port, "Its port (default: $MASTER_PORT, else 29500)")->check(CLI::Range(1, 65535));
+}
+
+DataParallelConfig parallelConfig(const ParallelFlags& f) {
+  DataParallelConfig c = dataParallelFromEnvironment();
+  if (f.world > 0) c.world = f.world;
+  if (f.rank >= 0) c.rank = f.rank;
+  if (!f.addr.empty()) c.masterAddr = f.addr;
+  if (f.port > 0) c.masterPort = f.port;
+  if (c.rank >= c.world) failUsage("--rank {}: must be below the world size {}", c.rank, c.world);
+  return c;
+}
+
 }  // namespace
 
 void addTrainCommands(CLI::App& train) {
@@ -199,15 +228,19 @@ void addTrainCommands(CLI::App& train) {
       ->capture_default_str();
   cmd->add_option("--max-windows", o->maxWindows, "Use at most this many windows an epoch (quick runs; 0 = all)");
   cmd->add_flag("--no-gan", *cnn, "Train without the GAN loss: the paper's CNN baseline");
-  cmd->callback([o, cnn] {
+  auto parallel = std::make_shared<ParallelFlags>();
+  addParallelOptions(*cmd, *parallel);
+  cmd->callback([o, cnn, parallel] {
     PoseTrainOptions opts = *o;
     opts.config.adversarial = !*cnn;
     opts.seed = globalOptions().seed;
     opts.threads = globalOptions().threads;
-    ProgressBar bar("train posegan", 0, "steps", true);
+    opts.parallel = parallelConfig(*parallel);
+    const bool leader = opts.parallel.rank == 0;
+    ProgressBar bar("train posegan", 0, "steps", leader);  // one progress bar, rank 0's
     const PoseModelInfo info = trainPoseGan(opts, reporter(bar, opts.output));
     bar.finish();
-    if (!ProgressBar::quiet()) {
+    if (!ProgressBar::quiet() && leader) {
       std::fprintf(stderr, "wrote %s: best epoch %d of %d, validation loss %.4f\n", opts.output.c_str(), info.bestEpoch,
                    info.epochs, info.validationLoss);
     }

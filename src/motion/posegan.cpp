@@ -1,5 +1,7 @@
 #include "src/motion/posegan.h"
 
+#include "src/motion/data_parallel.h"
+
 
 #include <algorithm>
 #include <cmath>
@@ -295,6 +297,11 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
   if (train.empty()) fail("{}: no training clip of at least {} frames for the chosen speakers", o.dataset, window);
   if (validation.empty()) validation = train;  // tiny datasets: validate on the training windows
 
+  // Data parallel: every process starts from rank 0's weights and takes its
+  // share of each batch; the gradients are summed before every step.
+  DataParallel parallel(o.parallel);
+  parallel.broadcastParameters(*g);
+  parallel.broadcastParameters(*d);
   torch::optim::Adam optG(g->parameters(), torch::optim::AdamOptions(o.learningRate).betas({0.5, 0.999}));
   torch::optim::Adam optD(d->parameters(), torch::optim::AdamOptions(o.learningRate).betas({0.5, 0.999}));
 
@@ -324,7 +331,25 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
     report.validationLoss = -1;
     for (size_t step = 0; step < steps; ++step) {
       const size_t from = step * size_t(o.batch), count = std::min(size_t(o.batch), perEpoch - from);
-      const Batch b = gather(clips, order, from, count, window);
+      // This process's rows of the batch; each loss, a mean over its rows, is
+      // weighted by its share, so the summed gradients are the whole batch's.
+      const auto [mine, mineEnd] = parallel.share(count);
+      const size_t local = mineEnd - mine;
+      const double weight = double(local) / double(count);
+      if (local == 0) {  // fewer windows than processes: nothing to add but zeros
+        if (info.config.adversarial) {
+          optD.zero_grad();
+          parallel.sumGradients(*d);
+          optD.step();
+        }
+        optG.zero_grad();
+        parallel.sumGradients(*g);
+        optG.step();
+        double losses[2] = {0, 0};
+        parallel.sum(losses, 2);
+        continue;
+      }
+      const Batch b = gather(clips, order, from + mine, local, window);
       const torch::Tensor p0 = b.poses.select(2, 0);
       // `takes` samples of the window, each with its own noise.
       std::vector<torch::Tensor> fakes;
@@ -334,8 +359,9 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
           const std::string stream = fmt::format("posegan train noise {} {} {}", epoch, step, k);
           const double phase = Random(o.seed, stream + " phase").uniform() * kPoseNoiseStride;
           noise = interpolateNoise(
-              seededNoise(o.seed, stream, int64_t(count), info.config.noiseDims, window / kPoseNoiseStride + 2), window,
-              phase);
+              seededNoise(o.seed, stream, int64_t(count), info.config.noiseDims, window / kPoseNoiseStride + 2)
+                  .narrow(0, int64_t(mine), int64_t(local)),
+              window, phase);
         }
         fakes.push_back(g->forward(b.audio, p0, noise));
       }
@@ -344,8 +370,9 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
         optD.zero_grad();
         torch::Tensor dl = (d->forward(b.audio, b.poses) - 1).pow(2).mean();
         for (const torch::Tensor& f : fakes) dl = dl + d->forward(b.audio, f.detach()).pow(2).mean() / takes;
-        dl = 0.5 * dl;
+        dl = 0.5 * weight * dl;
         dl.backward();
+        parallel.sumGradients(*d);
         optD.step();
         lossD = dl.item<double>();
       }
@@ -366,11 +393,15 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
         const torch::Tensor apart = (fakes[0] - fakes[1]).abs().mean({1, 2});
         gl = gl - o.delta * apart.clamp_max(o.diversityCap).mean();
       }
+      gl = weight * gl;
       gl.backward();
+      parallel.sumGradients(*g);
       optG.step();
+      double losses[2] = {gl.item<double>(), lossD};
+      parallel.sum(losses, 2);  // the whole batch's
       report.step = step + 1;
-      report.generatorLoss = gl.item<double>();
-      report.discriminatorLoss = lossD;
+      report.generatorLoss = losses[0];
+      report.discriminatorLoss = losses[1];
       if (progress) progress(report);
     }
     // Validation: the reconstruction terms only.
@@ -405,11 +436,12 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
     }
     if (progress) progress(report);
     checkpoint.epoch = epoch;
-    checkpoint.save(checkpointPath);  // atomically: a killed run resumes after this epoch
+    if (parallel.leader()) checkpoint.save(checkpointPath);  // atomically: a killed run resumes after this epoch
   }
   info.epochs = o.epochs;
   info.bestEpoch = checkpoint.bestEpoch;
   info.validationLoss = checkpoint.bestLoss;
+  if (!parallel.leader()) return info;  // rank 0 writes the model
   saveModelFile(o.output, info, bestG);
   fs::remove(checkpointPath);
   // The CNN baseline stays the paper's; a deterministic generator has no takes to calibrate on.

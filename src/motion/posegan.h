@@ -47,6 +47,7 @@
 #include "src/core/npy.h"
 #include "src/data/pose_preprocessing.h"
 #include "src/face/head_pose.h"
+#include "src/motion/data_parallel.h"
 #include "src/motion/pose_postfilter.h"
 
 namespace posetalk {
@@ -106,6 +107,9 @@ struct PoseTrainOptions {
   // on a few minutes: L_pose on one short validation clip rewards staying
   // near the pretrained average motion, not the person's style.
   bool keepLast = false;
+  // Several processes, each a share of every batch (data_parallel.h); the
+  // model is the one process's with the same batch. Only rank 0 writes.
+  DataParallelConfig parallel;
 };
 
 struct TrainProgress {  // shared by every trainer
