@@ -17,7 +17,10 @@ cmake --build "$build"
 # LibTorch, OpenMP and TBB keep allocations alive until exit by design; the
 # suppressions name those libraries only, never posetalk's own code.
 supp="$(pwd)/scripts/lsan-suppressions.txt"
-ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:detect_odr_violation=0} \
+# A 16 MB quarantine (ASan's default is 256 MB): freed memory ASan holds back
+# to catch late uses would otherwise count as held memory in the tests that
+# check decoding streams in bounded memory (an hour of audio "held" 109 MiB).
+ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:detect_odr_violation=0:quarantine_size_mb=16} \
 UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
 LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$supp} \
   ctest --test-dir "$build" --output-on-failure -j2 -E 'Fuzz\.|Readme\.' "$@"

@@ -68,7 +68,8 @@ TEST(Mux, FolderOfFramesAndSpeechMakeAnMp4) {
                                          quote(audio) + " -o " + quote(out));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   expectMatchingDurations(out, 30);
-  const test::StreamProbe* a = test::probe(out).find("audio");
+  const test::MediaProbe media = test::probe(out);  // kept: find() points into it
+  const test::StreamProbe* a = media.find("audio");
   ASSERT_TRUE(a);
   EXPECT_EQ(a->sampleRate, 44100);  // the sound track keeps the speech's own rate
   EXPECT_EQ(a->channels, 2);
