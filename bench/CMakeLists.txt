@@ -42,3 +42,8 @@ target_compile_definitions(bench_synth PRIVATE POSETALK_BIN="$<TARGET_FILE:poset
                            POSETALK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(bench_synth PRIVATE posetalk_warnings)
 add_dependencies(bench_synth posetalk)
+
+add_executable(bench_data_parallel bench_data_parallel.cpp)
+target_compile_definitions(bench_data_parallel PRIVATE POSETALK_BIN="$<TARGET_FILE:posetalk>")
+target_link_libraries(bench_data_parallel PRIVATE posetalk_warnings)
+add_dependencies(bench_data_parallel posetalk)

@@ -238,8 +238,19 @@ void addTrainCommands(CLI::App& train) {
     opts.parallel = parallelConfig(*parallel);
     const bool leader = opts.parallel.rank == 0;
     ProgressBar bar("train posegan", 0, "steps", leader);  // one progress bar, rank 0's
-    const PoseModelInfo info = trainPoseGan(opts, reporter(bar, opts.output));
+    TrainProgress last;
+    size_t steps = 0;
+    const auto report = reporter(bar, opts.output);
+    const PoseModelInfo info = trainPoseGan(opts, [&](const TrainProgress& p) {
+      if (p.validationLoss < 0) ++steps;
+      last = p;
+      report(p);
+    });
     bar.finish();
+    if (!ProgressBar::quiet() && leader && last.world > 1 && steps > 0) {
+      std::fprintf(stderr, "data parallel: %d processes, %zu steps, %.2f ms a step summing gradients\n", last.world, steps,
+                   1000 * last.communicationSeconds / double(steps));
+    }
     if (!ProgressBar::quiet() && leader) {
       std::fprintf(stderr, "wrote %s: best epoch %d of %d, validation loss %.4f\n", opts.output.c_str(), info.bestEpoch,
                    info.epochs, info.validationLoss);

@@ -15,6 +15,13 @@
 namespace posetalk {
 namespace {
 
+// Adds the time until it goes to `total`.
+struct Stopwatch {
+  double& total;
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  ~Stopwatch() { total += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
+};
+
 // An integer from the environment, or `fallback` if unset.
 int integerFromEnvironment(const char* name, int fallback, int lo, int hi) {
   const char* v = std::getenv(name);
@@ -80,6 +87,7 @@ std::pair<size_t, size_t> DataParallel::share(size_t count) const {
 
 void DataParallel::broadcastParameters(torch::nn::Module& module) {
   if (!impl_->group) return;
+  const Stopwatch watch{seconds_};
   torch::NoGradGuard noGrad;
   std::vector<at::Tensor> tensors;
   for (const at::Tensor& p : module.parameters()) tensors.push_back(p.data());
@@ -92,6 +100,7 @@ void DataParallel::broadcastParameters(torch::nn::Module& module) {
 
 void DataParallel::sumGradients(torch::nn::Module& module) {
   if (!impl_->group) return;
+  const Stopwatch watch{seconds_};
   // One flat tensor: a single allreduce per step rather than one per parameter.
   std::vector<at::Tensor> grads;
   for (at::Tensor& p : module.parameters()) {
@@ -110,6 +119,7 @@ void DataParallel::sumGradients(torch::nn::Module& module) {
 
 void DataParallel::sum(double* values, size_t n) {
   if (!impl_->group || n == 0) return;
+  const Stopwatch watch{seconds_};
   std::vector<at::Tensor> t = {torch::from_blob(values, {int64_t(n)}, torch::kFloat64).clone()};
   impl_->group->allreduce(t)->wait();
   std::copy_n(t[0].data_ptr<double>(), n, values);

@@ -55,9 +55,13 @@ class DataParallel {
   void sumGradients(torch::nn::Module& module);
   // Sums `values` over the processes.
   void sum(double* values, size_t n);
+  // Wall time spent in the calls above so far (communication, and waiting
+  // for the slowest process).
+  double communicationSeconds() const { return seconds_; }
 
  private:
   DataParallelConfig config_;
+  double seconds_ = 0;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -400,6 +400,8 @@ PoseModelInfo trainPoseGan(const PoseTrainOptions& o, const std::function<void(c
       double losses[2] = {gl.item<double>(), lossD};
       parallel.sum(losses, 2);  // the whole batch's
       report.step = step + 1;
+      report.world = parallel.world();
+      report.communicationSeconds = parallel.communicationSeconds();
       report.generatorLoss = losses[0];
       report.discriminatorLoss = losses[1];
       if (progress) progress(report);

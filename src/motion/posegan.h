@@ -117,6 +117,8 @@ struct TrainProgress {  // shared by every trainer
   size_t step = 0, steps = 0;  // within the epoch
   double generatorLoss = 0, discriminatorLoss = 0, validationLoss = -1;
   bool resumed = false;
+  int world = 1;                    // processes training together
+  double communicationSeconds = 0;  // so far, summing gradients (world > 1)
 };
 
 // Trains (or resumes from "<output>.ckpt"), keeps the best epoch on the
