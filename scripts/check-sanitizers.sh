@@ -15,12 +15,13 @@ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOSETALK_BUI
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined"
 cmake --build "$build"
 # LibTorch, OpenMP and TBB keep allocations alive until exit by design; the
-# suppressions name those libraries only, never posetalk's own code.
+# suppressions name those libraries only, never posetalk's own code. They are
+# not listed at exit (print_suppressions=0): the tests count stderr's lines.
 supp="$(pwd)/scripts/lsan-suppressions.txt"
 # A 16 MB quarantine (ASan's default is 256 MB): freed memory ASan holds back
 # to catch late uses would otherwise count as held memory in the tests that
 # check decoding streams in bounded memory (an hour of audio "held" 109 MiB).
 ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:detect_odr_violation=0:quarantine_size_mb=16} \
 UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
-LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$supp} \
+LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$supp:print_suppressions=0} \
   ctest --test-dir "$build" --output-on-failure -j2 -E 'Fuzz\.|Readme\.' "$@"
