@@ -922,6 +922,30 @@ namespace {
 // PGFace as PoseGAN: SIGKILLed after its first checkpoint, run again, it
 // resumes and ends with the bytes of a run never interrupted; no checkpoint
 // and none of the resumed run's temporaries are left.
+// Data-parallel PGFace: two processes, each half of every batch, give the
+// one-process model's validation loss.
+TEST(PgFaceCli, TwoProcessesTrainTheOneProcessModel) {
+  test::ScratchDir dir;
+  const std::string args = "train pgface --data " + quote(dataset()) +
+                           " --width 16 --batch 33 --epochs 3 --stride 3 --max-samples 330 --lr 1e-3 --threads 1 --seed 4 ";
+  ASSERT_EQ(test::posetalk("-q " + args + "-o " + quote(dir / "one.face")).exitCode, 0);
+  const int port = 20000 + int((getpid() + 7919) % 20000);
+  const std::string two = dir / "two.face";
+  const std::string base = std::string(POSETALK_BIN) + " -q " + args + "-o " + quote(two) + " --world-size 2 --master-port " +
+                           std::to_string(port);
+  const test::CommandResult r = test::run("( " + base + " --rank 1 & " + base + " --rank 0; wait )");
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto validationLoss = [](const std::string& model) {
+    const test::CommandResult info = test::posetalk("model info " + quote(model));
+    const size_t at = info.out.find("validation loss ");
+    EXPECT_NE(at, std::string::npos) << info.out;
+    return at == std::string::npos ? -1.0 : std::stod(info.out.substr(at + 16));
+  };
+  const double one = validationLoss(dir / "one.face");
+  EXPECT_NEAR(validationLoss(two), one, 1e-4 * one) << "2 processes (17 + 16 pairs a step) vs 1";
+  EXPECT_FALSE(fs::exists(two + ".ckpt"));
+}
+
 TEST(PgFaceCli, AKilledTrainingResumesToTheSameBytes) {
   test::ScratchDir dir;
   const std::string args = quote(POSETALK_BIN) + " train pgface --data " + quote(dataset()) +

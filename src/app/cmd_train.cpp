@@ -42,6 +42,35 @@ std::function<void(const TrainProgress&)> reporter(ProgressBar& bar, const std::
   };
 }
 
+// --world-size, --rank, --master-addr, --master-port: data-parallel training
+// (src/motion/data_parallel.h), over what the environment says (torchrun's
+// variables, or Slurm's under srun).
+struct ParallelFlags {
+  int world = 0, rank = -1, port = 0;
+  std::string addr;
+};
+
+void addParallelOptions(CLI::App& cmd, ParallelFlags& f) {
+  cmd.add_option("--world-size", f.world,
+                 "Train across this many processes, each a share of every batch (default: $WORLD_SIZE, or\n"
+                 "$SLURM_NTASKS under srun, else 1); the model is the one-process model with the same --batch")
+      ->check(CLI::Range(1, 4096));
+  cmd.add_option("--rank", f.rank, "This process's rank, 0 to world size - 1 (default: $RANK or $SLURM_PROCID); rank 0 writes")
+      ->check(CLI::Range(0, 4095));
+  cmd.add_option("--master-addr", f.addr, "Where rank 0 listens for the others (default: $MASTER_ADDR, else 127.0.0.1)");
+  cmd.add_option("--master-port", f.port, "Its port (default: $MASTER_PORT, else 29500)")->check(CLI::Range(1, 65535));
+}
+
+DataParallelConfig parallelConfig(const ParallelFlags& f) {
+  DataParallelConfig c = dataParallelFromEnvironment();
+  if (f.world > 0) c.world = f.world;
+  if (f.rank >= 0) c.rank = f.rank;
+  if (!f.addr.empty()) c.masterAddr = f.addr;
+  if (f.port > 0) c.masterPort = f.port;
+  if (c.rank >= c.world) failUsage("--rank {}: must be below the world size {}", c.rank, c.world);
+  return c;
+}
+
 void addPgFace(CLI::App& train) {
   auto o = std::make_shared<FaceTrainOptions>();
   CLI::App* cmd = train.add_subcommand(
@@ -69,14 +98,18 @@ void addPgFace(CLI::App& train) {
       ->check(CLI::Range(0.0, 1000.0));
   cmd->add_option("--max-samples", o->maxSamples, "Use at most this many frames an epoch (quick runs; 0 = all)");
   cmd->add_flag("--fixed-identity", o->config.fixedIdentity, "Predict the expression only (the paper's baseline, as VOCA)");
-  cmd->callback([o] {
+  auto parallel = std::make_shared<ParallelFlags>();
+  addParallelOptions(*cmd, *parallel);
+  cmd->callback([o, parallel] {
     FaceTrainOptions opts = *o;
     opts.seed = globalOptions().seed;
     opts.threads = globalOptions().threads;
-    ProgressBar bar("train pgface", 0, "steps", true);
+    opts.parallel = parallelConfig(*parallel);
+    const bool leader = opts.parallel.rank == 0;
+    ProgressBar bar("train pgface", 0, "steps", leader);
     const FaceModelInfo info = trainPgFace(opts, reporter(bar, opts.output));
     bar.finish();
-    if (!ProgressBar::quiet()) {
+    if (!ProgressBar::quiet() && leader) {
       std::fprintf(stderr, "wrote %s: best epoch %d of %d, validation loss %.4f mm^2\n", opts.output.c_str(),
                    info.bestEpoch, info.epochs, info.validationLoss);
     }
@@ -157,35 +190,6 @@ void addVid2Vid(CLI::App& train) {
       std::fprintf(stderr, "wrote %s (%dx%d frames, %zu runs)\n", t.output.c_str(), data.width, data.height, data.runs.size());
     }
   });
-}
-
-// --world-size, --rank, --master-addr, --master-port: data-parallel training
-// (src/motion/data_parallel.h), over what the environment says (torchrun's
-// variables, or Slurm's under srun).
-struct ParallelFlags {
-  int world = 0, rank = -1, port = 0;
-  std::string addr;
-};
-
-void addParallelOptions(CLI::App& cmd, ParallelFlags& f) {
-  cmd.add_option("--world-size", f.world,
-                 "Train across this many processes, each a share of every batch (default: $WORLD_SIZE, or\n"
-                 "$SLURM_NTASKS under srun, else 1); the model is the one-process model with the same --batch")
-      ->check(CLI::Range(1, 4096));
-  cmd.add_option("--rank", f.rank, "This process's rank, 0 to world size - 1 (default: $RANK or $SLURM_PROCID); rank 0 writes")
-      ->check(CLI::Range(0, 4095));
-  cmd.add_option("--master-addr", f.addr, "Where rank 0 listens for the others (default: $MASTER_ADDR, else 127.0.0.1)");
-  cmd.add_option("--master-port", f.port, "Its port (default: $MASTER_PORT, else 29500)")->check(CLI::Range(1, 65535));
-}
-
-DataParallelConfig parallelConfig(const ParallelFlags& f) {
-  DataParallelConfig c = dataParallelFromEnvironment();
-  if (f.world > 0) c.world = f.world;
-  if (f.rank >= 0) c.rank = f.rank;
-  if (!f.addr.empty()) c.masterAddr = f.addr;
-  if (f.port > 0) c.masterPort = f.port;
-  if (c.rank >= c.world) failUsage("--rank {}: must be below the world size {}", c.rank, c.world);
-  return c;
 }
 
 }  // namespace

@@ -305,6 +305,8 @@ FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(co
                                  .clone();
   const ClosureWeights closure(model, info.config.identityDims, o.closureWeight);
 
+  DataParallel parallel(o.parallel);  // every process from rank 0's weights, a share of each batch
+  parallel.broadcastParameters(*net);
   torch::optim::Adam opt(net->parameters(), torch::optim::AdamOptions(o.learningRate));
   Net best(info.config);
   torchutil::Checkpoint checkpoint;
@@ -326,14 +328,27 @@ FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(co
     net->train();
     for (size_t step = 0; step < report.steps; ++step) {
       const size_t from = step * size_t(o.batch), count = std::min(size_t(o.batch), perEpoch - from);
-      const Pairs b = gather(clips, train, order, from, count, context);
+      // This process's pairs, its mean loss weighted by its share: the summed
+      // gradients are the whole batch's.
+      const auto [mine, mineEnd] = parallel.share(count);
+      const size_t local = mineEnd - mine;
       opt.zero_grad();
-      const torch::Tensor predicted = coefficientsFrom(net->forward(b.audio, b.pose), info.config, b.identity);
-      const torch::Tensor loss = faceLoss(predicted, b.target, gram, o.mu1, o.mu2, closure).mean();
-      loss.backward();
+      double loss = 0;
+      if (local > 0) {
+        const Pairs b = gather(clips, train, order, from + mine, local, context);
+        const torch::Tensor predicted = coefficientsFrom(net->forward(b.audio, b.pose), info.config, b.identity);
+        const torch::Tensor l =
+            double(local) / double(count) * faceLoss(predicted, b.target, gram, o.mu1, o.mu2, closure).mean();
+        l.backward();
+        loss = l.item<double>();
+      }
+      parallel.sumGradients(*net);
       opt.step();
+      parallel.sum(&loss, 1);
       report.step = step + 1;
-      report.generatorLoss = loss.item<double>();
+      report.world = parallel.world();
+      report.communicationSeconds = parallel.communicationSeconds();
+      report.generatorLoss = loss;
       if (progress) progress(report);
     }
     net->eval();
@@ -356,11 +371,12 @@ FaceModelInfo trainPgFace(const FaceTrainOptions& o, const std::function<void(co
     }
     if (progress) progress(report);
     checkpoint.epoch = epoch;
-    checkpoint.save(checkpointPath);
+    if (parallel.leader()) checkpoint.save(checkpointPath);
   }
   info.epochs = o.epochs;
   info.bestEpoch = checkpoint.bestEpoch;
   info.validationLoss = checkpoint.bestLoss;
+  if (!parallel.leader()) return info;  // rank 0 writes the model
   torchutil::writeModelFile(o.output, kMagic, infoToJson(info), *best);
   fs::remove(checkpointPath);
   return info;

@@ -63,6 +63,7 @@ struct FaceTrainOptions {
   double closureWeight = 4;  // extra weight of frames whose lips close over an open jaw (/p b m/)
   uint64_t seed = 0;
   int threads = 0;
+  DataParallelConfig parallel;  // several processes, as train posegan (data_parallel.h)
   size_t maxSamples = 0;
 };
 
