@@ -22,6 +22,7 @@ PACKAGES="
   nlohmann-json3-dev libcli11-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev zlib1g-dev
+  slurm-wlm munge
 "
 
 if [ "$(id -u)" -eq 0 ]; then
@@ -34,7 +35,10 @@ else
 fi
 export DEBIAN_FRONTEND=noninteractive
 
-# (openimageio-tools: Debian's OpenImageIO CMake config refers to its binaries.)
+# (openimageio-tools: Debian's OpenImageIO CMake config refers to its binaries.
+# slurm-wlm, munge: scripts/farm-slurm.sh, tested on a private one-node cluster
+# that tests/slurm_farm_test.sh starts and stops; the packages' own services are
+# not needed, and without systemd their postinst starts none.)
 # Skip the network when everything is already there (dpkg-query is cheap).
 missing=""
 for p in $PACKAGES; do
