@@ -328,7 +328,7 @@ struct Vid2VidGenerator::Impl {
     // here, not once at load: OpenMP's thread count belongs to the calling
     // thread, and synth's frames may come through another thread than the
     // one that loaded the model (set once, --threads 1 and 2 differed).
-    at::set_num_threads(1);
+    if (at::get_num_threads() != 1) at::set_num_threads(1);  // a call costs even without a change
     if (!previousRender.defined() || previousRender.sizes() != render.sizes()) {
       previousRender = torch::zeros_like(render), previousOutput = torch::zeros_like(render);
     }

@@ -135,8 +135,12 @@ inline void checkVersion(JsonReader& r, const std::string& file, const char* wha
   r.string("kind");
 }
 
+// at::set_num_threads costs even when the count does not change (it resets
+// the intra-op pools), and inference asks for it on every call: only a change
+// is passed on.
 inline void setThreads(int threads) {
-  at::set_num_threads(threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency())));
+  const int n = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  if (at::get_num_threads() != n) at::set_num_threads(n);
 }
 
 }  // namespace posetalk::torchutil
