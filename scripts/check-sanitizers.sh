@@ -18,10 +18,10 @@ cmake --build "$build"
 # suppressions name those libraries only, never posetalk's own code. They are
 # not listed at exit (print_suppressions=0): the tests count stderr's lines.
 supp="$(pwd)/scripts/lsan-suppressions.txt"
-# A 16 MB quarantine (ASan's default is 256 MB): freed memory ASan holds back
+# A 4 MB quarantine (ASan's default is 256 MB): freed memory ASan holds back
 # to catch late uses would otherwise count as held memory in the tests that
 # check decoding streams in bounded memory (an hour of audio "held" 109 MiB).
-ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:detect_odr_violation=0:quarantine_size_mb=16} \
+ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:detect_odr_violation=0:quarantine_size_mb=4} \
 UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
 LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$supp:print_suppressions=0} \
   ctest --test-dir "$build" --output-on-failure -j2 -E 'Fuzz\.|Readme\.' "$@"
