@@ -18,10 +18,13 @@ cmake --build "$build"
 # suppressions name those libraries only, never posetalk's own code. They are
 # not listed at exit (print_suppressions=0): the tests count stderr's lines.
 supp="$(pwd)/scripts/lsan-suppressions.txt"
+# The tests' bounds on a command's time (they catch hangs) are 6 times as
+# wide: instrumented code runs 2-3x slower, more on a busy machine.
 # A 4 MB quarantine (ASan's default is 256 MB): freed memory ASan holds back
 # to catch late uses would otherwise count as held memory in the tests that
 # check decoding streams in bounded memory (an hour of audio "held" 109 MiB).
 ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:detect_odr_violation=0:quarantine_size_mb=4} \
 UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} \
+POSETALK_TEST_TIME_SCALE=${POSETALK_TEST_TIME_SCALE:-6} \
 LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$supp:print_suppressions=0} \
   ctest --test-dir "$build" --output-on-failure -j2 -E 'Fuzz\.|Readme\.' "$@"

@@ -178,16 +178,16 @@ TEST(Synth, ADeviceIsASinkALinkIsFollowedASocketIsRefused) {
     const std::string null = dir / "null", full = dir / "full";
     ASSERT_EQ(mknod(null.c_str(), S_IFCHR | 0666, makedev(1, 3)), 0);
     ASSERT_EQ(mknod(full.c_str(), S_IFCHR | 0666, makedev(1, 7)), 0);
-    test::CommandResult r = test::run(env + "timeout 120 " + quote(POSETALK_BIN) + " " + tiny + quote(null));
+    test::CommandResult r = test::run(env + test::timeoutPrefix(120) + quote(POSETALK_BIN) + " " + tiny + quote(null));
     ASSERT_EQ(r.exitCode, 0) << r.err;
     ASSERT_TRUE(isCharDevice(null, 1, 3)) << "synth -o replaced a device node with a file";
-    r = test::run(env + "timeout 120 " + quote(POSETALK_BIN) + " " + tiny + quote(full));
+    r = test::run(env + test::timeoutPrefix(120) + quote(POSETALK_BIN) + " " + tiny + quote(full));
     EXPECT_EQ(r.exitCode, 1);
     ASSERT_EQ(r.errLines().size(), 1u) << r.err;
     EXPECT_NE(r.err.find("-o " + full + ": write failed: No space left on device"), std::string::npos) << r.err;
     EXPECT_TRUE(isCharDevice(full, 1, 7));
   }
-  test::CommandResult r = test::run(env + "timeout 120 " + quote(POSETALK_BIN) + " " + tiny + "/dev/null");
+  test::CommandResult r = test::run(env + test::timeoutPrefix(120) + quote(POSETALK_BIN) + " " + tiny + "/dev/null");
   EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_TRUE(isCharDevice("/dev/null", 1, 3)) << "/dev/null is no longer a character device";
   EXPECT_TRUE(fs::is_empty(tmp)) << "the scratch MP4 was left in $TMPDIR";
@@ -661,7 +661,7 @@ TEST(Inputs, DevicesAndFoldersAreOneLineForEveryReader) {
       const std::string args = c.args(x);
       const std::string env = c.landmarks ? "POSETALK_DLIB_LANDMARKS=" + quote(x) + " " : "";
       const std::string named = c.named.empty() ? x : c.named;
-      const auto r = test::run(env + "timeout 10 " + quote(POSETALK_BIN) + " -q " + args);
+      const auto r = test::run(env + test::timeoutPrefix(10) + quote(POSETALK_BIN) + " -q " + args);
       EXPECT_EQ(r.exitCode, 1) << c.reader << " (" << x << "): " << args << "\n" << r.err;
       ASSERT_EQ(r.errLines().size(), 1u) << c.reader << " (" << x << "): " << r.err;
       const std::string what = zero ? ": is a character device (not a regular file), expected " : ": is a folder, expected ";
@@ -688,7 +688,7 @@ TEST(Inputs, AbsurdNpyShapesAreOneLine) {
     std::ofstream(npy, std::ios::binary | std::ios::trunc) << bytes;
     for (const std::string& args : {"render --motion " + quote(dir / "poses.csv") + " --coeffs " + quote(npy) + " -o " + quote(dir / "f.####.png"),
                                    "features --from " + quote(npy) + " --from-fps 50 -o " + quote(dir / "f.npy")}) {
-      const auto r = test::run("timeout 10 " + quote(POSETALK_BIN) + " " + args);
+      const auto r = test::run(test::timeoutPrefix(10) + quote(POSETALK_BIN) + " " + args);
       EXPECT_EQ(r.exitCode, 1) << shape << ": " << args << "\n" << r.err;
       ASSERT_EQ(r.errLines().size(), 1u) << r.err;
       EXPECT_NE(r.err.find(npy + ": its header"), std::string::npos) << r.err;

@@ -1,5 +1,9 @@
 #include "tests/test_support.h"
 
+#include <algorithm>
+
+#include <cstdlib>
+
 #include <OpenImageIO/imageio.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -67,6 +71,12 @@ std::string quote(const std::string& s) {
 std::string readFile(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+std::string timeoutPrefix(int seconds) {
+  double scale = 1;
+  if (const char* v = std::getenv("POSETALK_TEST_TIME_SCALE"); v && *v) scale = std::max(1.0, std::atof(v));
+  return "timeout " + std::to_string(int(std::ceil(seconds * scale))) + " ";
 }
 
 CommandResult run(const std::string& command) {

@@ -36,6 +36,11 @@ struct CommandResult {
   std::vector<std::string> errLines() const;
 };
 
+// "timeout N " for a command line, N times $POSETALK_TEST_TIME_SCALE (default
+// 1): a bound that catches hangs, widened where everything runs slower on
+// purpose (scripts/check-sanitizers.sh sets 6 for ASan and UBSan).
+std::string timeoutPrefix(int seconds);
+
 // Runs `command` through /bin/sh, capturing stdout and stderr.
 CommandResult run(const std::string& command);
 // Runs the posetalk binary under test with `args` (already shell-quoted).
