@@ -12,6 +12,13 @@ inline double secondsSince(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
 
+// `s` as one word for /bin/sh (the benchmarks that run the posetalk binary).
+inline std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
 // A benchmark's scratch folder, removed when the benchmark returns or throws.
 struct RemovedAtExit {
   std::string dir;

@@ -30,11 +30,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+std::string quote(const std::string& s) { return posetalk::bench::shellQuote(s); }
 
 void runOrExit(const std::string& command) {
   const int status = std::system(command.c_str());

@@ -21,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "bench/bench_common.h"
+
 #ifndef POSETALK_BIN
 #error "POSETALK_BIN must name the posetalk binary"
 #endif
@@ -29,11 +31,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+std::string quote(const std::string& s) { return posetalk::bench::shellQuote(s); }
 
 struct Run {
   double wall = 0;
