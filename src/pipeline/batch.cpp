@@ -135,7 +135,10 @@ std::vector<BatchItem> readBatch(const std::string& jobsPath, const SynthOptions
       }
     }
     if (item.problem.empty()) {
-      const std::string key = fs::weakly_canonical(o.output).string();
+      std::error_code ec;  // a path the system cannot resolve is compared as written
+      fs::path resolved = fs::weakly_canonical(o.output, ec);
+      if (ec) resolved = fs::path(o.output).lexically_normal();
+      const std::string key = resolved.string();
       const auto [it, fresh] = outputs.emplace(key, number);
       if (!fresh) item.problem = fmt::format("output {} is also line {}'s", o.output, it->second);
     }
