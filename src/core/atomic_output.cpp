@@ -9,9 +9,11 @@
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <random>
 #include <vector>
 
 #include "src/core/error.h"
@@ -46,6 +48,27 @@ void unregisterTemp(int slot) {
   if (slot < 0) return;
   g_used[slot].store(false);
   g_claimed[slot].store(false);
+}
+
+// Creates `path` (O_EXCL: never an existing file or link) with its name
+// already in the registry, so that a signal arriving at any moment, on any
+// thread, finds every file this process made: registering after open() left
+// a file behind when the signal came between the two (a busy machine can
+// preempt the thread right there). A name registered but not yet created
+// costs the handler one failed unlink. Returns false with errno set if the
+// file cannot be made; `slot` is then -1.
+bool createRegistered(const std::string& path, int& slot) {
+  slot = registerTemp(path);
+  const int fd = open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    const int error = errno;
+    unregisterTemp(slot);
+    slot = -1;
+    errno = error;
+    return false;
+  }
+  close(fd);
+  return true;
 }
 
 extern "C" void removeTempsAndExit(int sig) {
@@ -116,11 +139,8 @@ AtomicOutput::AtomicOutput(const std::string& target, const std::string& option,
   std::string name = p.filename().string();
   for (int attempt = 0; attempt < 100; ++attempt) {
     std::string candidate = (dir / fmt::format(".{}.{}-{}.tmp", name, getpid(), counter++)).string();
-    int fd = open(candidate.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-    if (fd >= 0) {
-      close(fd);
+    if (createRegistered(candidate, slot_)) {
       temp_ = candidate;
-      slot_ = registerTemp(temp_);
       return;
     }
     if (errno != EEXIST) {
@@ -286,12 +306,26 @@ void installCleanupSignalHandlers() {
 TemporaryFile::TemporaryFile(const std::string& prefix, const std::string& suffix) {
   const char* env = std::getenv("TMPDIR");
   const std::string dir = env && *env ? env : "/tmp";
-  std::string path = dir + "/" + prefix + "-XXXXXX" + suffix;
-  const int fd = mkstemps(path.data(), int(suffix.size()));
-  if (fd < 0) fail("cannot create a temporary file in {} (the folder $TMPDIR names, else /tmp): {}", dir, std::strerror(errno));
-  close(fd);
-  path_ = path;
-  slot_ = registerTemp(path_);
+  // mkstemps() would create the file before it could be registered for the
+  // signal handler; the name is made here instead, as mkstemps makes it.
+  static constexpr char kLetters[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+  static std::atomic<uint64_t> counter{0};
+  std::random_device entropy;
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    uint64_t bits = (uint64_t(entropy()) << 32 | entropy()) ^ (uint64_t(getpid()) << 20) ^ counter++;
+    std::string name(6, 'X');
+    for (char& c : name) {
+      c = kLetters[bits % 62];
+      bits /= 62;
+    }
+    const std::string path = dir + "/" + prefix + "-" + name + suffix;
+    if (createRegistered(path, slot_)) {
+      path_ = path;
+      return;
+    }
+    if (errno != EEXIST) break;
+  }
+  fail("cannot create a temporary file in {} (the folder $TMPDIR names, else /tmp): {}", dir, std::strerror(errno));
 }
 
 TemporaryFile::~TemporaryFile() {
