@@ -98,7 +98,10 @@ class Renderer {
   Renderer& operator=(const Renderer&) = delete;
 
   // New head vertices (3 per vertex, model space) placed by `modelToCamera`;
-  // recomputes normals and refits the BVH.
+  // recomputes normals and refits the BVH. The first call builds the BVH:
+  // its hierarchy, and so which of two triangles a ray exactly between them
+  // hits, follows that first shape, so callers that must agree bit for bit
+  // across processes make the same first call.
   void setHead(const float* modelPositions, const Eigen::Affine3f& modelToCamera);
   // Renders frame `frame` (part of the sample hash) into `out`.
   void render(uint32_t frame, Framebuffer& out, uint32_t aovs = kAovNone);

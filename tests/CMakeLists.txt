@@ -73,11 +73,12 @@ set_tests_properties(Install.PrefixRunsFromItsOwnDataFolder PROPERTIES TIMEOUT 1
 
 # scripts/farm-slurm.sh on a real one-node Slurm cluster that the test starts
 # on localhost (private munged, slurmctld and slurmd on free ports) and stops
-# again: 7 minutes of speech in 4 lossless chunks against one process (frames
-# and sound identical), 3 chunks at --crf 18 within the encoder's noise, a
-# batch CSV in 2 sub-batches, and failing chunks (tests/slurm_farm_test.sh;
-# about 3 minutes on 2 cores; POSETALK_FARM_TEST_SECONDS=600 for the issue's
-# 10 minutes, about 4). Fails, naming scripts/install-deps.sh, without Slurm.
+# again: 10 minutes of speech in 4 lossless chunks against one process (every
+# frame and the sound identical), 3 chunks at --crf 18 within the encoder's
+# noise, a batch CSV in 2 sub-batches, and failing chunks
+# (tests/slurm_farm_test.sh; about 4 minutes on 2 cores;
+# POSETALK_FARM_TEST_SECONDS sets another length). Fails, naming
+# scripts/install-deps.sh, without Slurm.
 add_test(NAME Farm.SlurmChunksJoinIntoTheOneProcessVideo
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/slurm_farm_test.sh $<TARGET_FILE:posetalk> ${CMAKE_SOURCE_DIR})
 set_tests_properties(Farm.SlurmChunksJoinIntoTheOneProcessVideo PROPERTIES TIMEOUT 1800 LABELS "farm;slurm")

@@ -6,13 +6,12 @@
 # private ports with a private slurm.conf; nothing of a system Slurm or MUNGE
 # is used or touched.
 #
-#  1. A generated speech (a chirp, $POSETALK_FARM_TEST_SECONDS long, 420 by
-#     default) in 4 chunks, lossless (--crf 0): the joined MP4 against one
-#     `posetalk synth` of the same speech and options: the same frame count,
-#     video and sound durations, frame timestamps, the decoded sound identical
-#     (md5 of the PCM) and the decoded frames identical (framemd5), but for at
-#     most 1 in 1000 that the renderer's BVH makes near-identical (>= 45 dB;
-#     see below; POSETALK_FARM_TEST_EXACT=1 allows none).
+#  1. A generated speech (a chirp, $POSETALK_FARM_TEST_SECONDS long, the
+#     issue's 10 minutes by default) in 4 chunks, lossless (--crf 0): the
+#     joined MP4 against one `posetalk synth` of the same speech and options:
+#     the same frame count, video and sound durations, frame timestamps, the
+#     decoded sound identical (md5 of the PCM) and every decoded frame
+#     identical (framemd5).
 #  2. A 20 s speech (MP3) in 3 chunks at synth's default --crf 18: the same frame
 #     count and durations; every frame within the encoder's noise of the one
 #     run's (PSNR, ffmpeg's psnr filter): each at least 40 dB from the one
@@ -28,13 +27,12 @@
 # slurmctld, slurmd, slurmstepd or munged that was not running before is left.
 #
 # Usage: slurm_farm_test.sh POSETALK_BINARY SOURCE_DIR
-# The whole test takes about 3 minutes on 2 cores with the default 7-minute
-# speech; POSETALK_FARM_TEST_SECONDS=600 makes it the issue's 10 minutes
-# (about 4 minutes).
+# The whole test takes about 4 minutes on 2 cores with the default 10-minute
+# speech (POSETALK_FARM_TEST_SECONDS=60 makes it a minute, for a quick look).
 set -u
 posetalk=$1
 src=$2
-seconds=${POSETALK_FARM_TEST_SECONDS:-420}
+seconds=${POSETALK_FARM_TEST_SECONDS:-600}
 farm="sh $src/scripts/farm-slurm.sh"
 small="-D camera.width=64 -D camera.height=64 -D samples=1 --preset ultrafast"
 start_time=$(date +%s)
@@ -266,13 +264,11 @@ done
 "$posetalk" -q synth --audio "$w/long.wav" -o "$w/one-long.mp4" --crf 0 $small || fail "the one-process synth failed"
 t2=$(date +%s)
 same_length "$w/farm-long.mp4" "$w/one-long.mp4"
-# Frame by frame: timestamps, durations and sizes equal, and the decoded
-# pictures too, but for rare frames the renderer makes differently: it builds
-# the head's BVH once, from the first frame a process renders, and then only
-# refits it (renderer/renderer.cpp), so a chunk's BVH is not the one run's,
-# and a ray that meets two triangles at the same distance (an edge) may take
-# the other. Those frames must be few (at most 1 in 1000) and near-identical
-# (PSNR >= 45 dB); with POSETALK_FARM_TEST_EXACT=1 none may differ.
+# Frame by frame: timestamps, durations, sizes and decoded pictures equal.
+# Every process builds the head's BVH from the same rest shape before its
+# first frame (src/pipeline/head_video.cpp); before it did, a chunk's BVH came
+# from its own first frame, and 1 frame in 18,000 had a ray between two
+# triangles take the other one (46.7 dB from the one run's).
 frame_lines() { ffmpeg -v error -i "$1" -map 0:v:0 -f framemd5 - | grep -v '^#'; }
 frame_lines "$w/farm-long.mp4" >"$w/farm.framemd5"
 frame_lines "$w/one-long.mp4" >"$w/one.framemd5"
@@ -286,19 +282,9 @@ differ=$(paste -d' ' "$w/farm.framemd5" "$w/one.framemd5" |
 [ "$(sound_md5 "$w/farm-long.mp4")" = "$(sound_md5 "$w/one-long.mp4")" ] ||
   fail "the joined sound differs from the one-process video's"
 chunks=$(sed -n 's/^chunk \([0-9]*\): frames \([0-9]*\)-.*/\2/p' "$w"/long/logs/task-*.out | sort -n | tr '\n' ' ')
-if [ -z "$differ" ]; then
-  pictures="identical"
-else
-  ndiffer=$(echo "$differ" | wc -w)
-  [ -z "${POSETALK_FARM_TEST_EXACT:-}" ] ||
-    fail "$ndiffer lossless frames differ from the one-process video's: $differ (chunks start at $chunks)"
-  [ "$ndiffer" -le $((frames / 1000 > 1 ? frames / 1000 : 1)) ] ||
-    fail "$ndiffer of $frames lossless frames differ from the one-process video's: $differ (chunks start at $chunks)"
-  worst=$(worst_psnr "$w/farm-long.mp4" "$w/one-long.mp4") || fail "ffmpeg's psnr failed"
-  awk -v b="$worst" 'BEGIN { exit !(b >= 45) }' ||
-    fail "lossless frames $differ differ from the one-process video's by up to $worst dB (PSNR; chunks start at $chunks)"
-  pictures="identical but $ndiffer ($differ; worst $worst dB PSNR; chunks start at $chunks)"
-fi
+[ -z "$differ" ] ||
+  fail "$(echo "$differ" | wc -w) of $frames lossless frames differ from the one-process video's: $differ (chunks start at $chunks; worst $(worst_psnr "$w/farm-long.mp4" "$w/one-long.mp4") dB PSNR)"
+pictures="identical"
 say "1. ${seconds} s of speech, $frames frames: 4 lossless chunks on Slurm in $((t1 - t0)) s, one process in $((t2 - t1)) s; sound identical, frames $pictures"
 
 # 2. Default encoding (--crf 18), 3 chunks: within the encoder's noise.

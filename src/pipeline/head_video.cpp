@@ -29,6 +29,12 @@ HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options
   }
   renderer_ = std::make_unique<Renderer>(scene_.render, std::move(mesh), props);
   vertices_.resize(model_.mean.size());
+  // The renderer builds the head's BVH at its first setHead and refits it
+  // after. Building it from the same shape in every process (the mean face at
+  // the rest pose), not from whichever frame a process renders first, makes a
+  // chunk's frames (synth --frames) the one run's bit for bit: a hierarchy
+  // built elsewhere breaks a ray's tie between two triangles the other way.
+  renderer_->setHead(model_.mean.data(), poseToTransform(restPose()));
 }
 
 HeadPose HeadVideo::restPose() const {

@@ -42,9 +42,8 @@ struct SynthOptions {
   EncodingOptions encoding;
   // A chunk of the video (render farms): frames [first, end) of the whole
   // timeline, 0-based, with their stretch of the sound. Its frames are the
-  // whole run's, bit for bit (the motion is computed for all of the speech)
-  // but for a rare ray between two triangles: the renderer's BVH is refitted
-  // from the first frame a process renders (docs/farm.md);
+  // whole run's, bit for bit (the motion is computed for all of the speech,
+  // and every process builds the renderer's BVH from the same rest shape);
   // `posetalk mux --concat` joins the chunks.
   FrameRange frames;
   int threads = 0;              // 0: all cores
