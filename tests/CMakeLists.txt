@@ -47,9 +47,9 @@ target_link_libraries(vid2vid_test PRIVATE posetalk_vid2vid ${TORCH_LIBRARIES})
 target_compile_definitions(vid2vid_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 posetalk_test(video_eval_test video_eval_test.cpp)
 target_link_libraries(video_eval_test PRIVATE posetalk_video_eval)
-# Exports (docs/exports.md): read back with tinygltf, judged by the Khronos
+# Exports and glTF avatars in (docs/exports.md): read back with tinygltf, judged by the Khronos
 # glTF-Validator (node + npm's gltf-validator, from scripts/install-deps.sh).
-posetalk_test(export_test export_test.cpp)
+posetalk_test(export_test export_test.cpp avatar_test.cpp)
 find_package(TinyGLTF REQUIRED)
 target_link_libraries(export_test PRIVATE TinyGLTF::TinyGLTF)
 target_compile_definitions(export_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -54,7 +54,7 @@ void addExportCommand(CLI::App& app) {
       ->required();
   cmd->add_option("--coeffs", o->coeffs, "Coefficients NPY [frames, identity+expression] (default: motion/coeffs.npy, else zeros)");
   cmd->add_option("--model", o->model, "The face model the motion drives: 'builtin' (the built-in head, as render's\n"
-                                       "default scene) or a .ptm")
+                                       "default scene), a .ptm or a glTF 2.0 avatar (.glb)")
       ->capture_default_str();
   cmd->add_option("--fps", o->fps, "The video's frame rate (default: what the pose CSV's timestamps say, e.g. 30 or 30000/1001)");
   cmd->add_option("-o,--output", o->outputs, "An export: take.glb, take.csv or obj/frame.####.obj (repeatable)")

@@ -8,6 +8,7 @@
 #include "src/core/error.h"
 #include "src/core/progress.h"
 #include "src/face/bfm_importer.h"
+#include "src/face/gltf_importer.h"
 #include "src/face/ict_importer.h"
 #include "src/face/model_file.h"
 #include "src/motion/posegan.h"
@@ -30,22 +31,36 @@ void addModelCommands(CLI::App& model) {
   }
   {
     struct Options {
-      std::string ict, bfm, output;
+      std::string ict, bfm, gltf, blendshapeMap, output;
     };
     auto o = std::make_shared<Options>();
     CLI::App* cmd = model.add_subcommand(
         "import",
         "Convert a face model into posetalk's .ptm format (loads in milliseconds).\n"
         "ICT-FaceKit: a folder with generic_neutral_mesh.obj, identityNNN.obj and the\n"
-        "ARKit-named expression OBJs. BFM: Deep3DFaceRecon's BFM_model_front.mat. The model\n"
+        "ARKit-named expression OBJs. BFM: Deep3DFaceRecon's BFM_model_front.mat. glTF 2.0: an\n"
+        "avatar (.glb or .gltf) with morph targets and its base-colour texture, in millimetres and its\n"
+        "nodes' transforms applied; ARKit-named targets (jawOpen, eyeBlink_L, EyeBlinkLeft) are driven\n"
+        "by PGFace and the head by PoseGAN in synth, no identity modes (docs/exports.md). The model\n"
         "records the folder's (or file's) name and the SHA-256 of every file it read, never\n"
         "this machine's path (`posetalk model info` prints them).");
     auto* ict = cmd->add_option("--ict", o->ict, "An ICT-FaceKit folder");
-    cmd->add_option("--bfm", o->bfm, "Deep3DFaceRecon's BFM_model_front.mat")->excludes(ict);
+    auto* bfm = cmd->add_option("--bfm", o->bfm, "Deep3DFaceRecon's BFM_model_front.mat")->excludes(ict);
+    auto* gltf = cmd->add_option("--gltf", o->gltf, "A glTF 2.0 avatar (.glb, or .gltf with its files)")->excludes(ict)->excludes(bfm);
+    cmd->add_option("--blendshape-map", o->blendshapeMap,
+                    "With --gltf: JSON {\"theirName\": \"arkitName\"} for morph targets not named as ARKit names\n"
+                    "them (or {\"theirName\": {\"jawOpen\": 0.8}} with weights, or null to leave one out)")
+        ->needs(gltf);
     cmd->add_option("-o,--output", o->output, "The .ptm file to write")->required();
     cmd->callback([o] {
-      if (o->ict.empty() && o->bfm.empty()) fail("--ict or --bfm: give the model to import");
-      MorphableModel m = o->ict.empty() ? importBfm(o->bfm) : importIctFaceKit(o->ict);
+      if (o->ict.empty() && o->bfm.empty() && o->gltf.empty()) fail("--ict, --bfm or --gltf: give the model to import");
+      MorphableModel m;
+      if (!o->gltf.empty()) {
+        const BlendshapeMap map = o->blendshapeMap.empty() ? BlendshapeMap{} : readBlendshapeMap(o->blendshapeMap);
+        m = importGltf(o->gltf, o->blendshapeMap.empty() ? nullptr : &map);
+      } else {
+        m = o->ict.empty() ? importBfm(o->bfm) : importIctFaceKit(o->ict);
+      }
       saveModel(m, o->output);
       if (!ProgressBar::quiet()) {
         std::fprintf(stderr, "wrote %s: %d vertices, %d triangles, %d identity and %d expression modes\n",

@@ -4,8 +4,10 @@
 // models/pgface.face, trained by scripts/train-default-models.sh): PoseGAN's
 // head poses and PGFace's face (src/motion/learned_motion.h). --pose-model
 // mean keeps the speaker's mean pose (the paper's Mean baseline);
-// --face-model loudness: the jaw follows the loudness, on any head (no face
-// model is loaded, so --model ict.ptm works). Defaults (shipped models,
+// --face-model loudness: the jaw follows the loudness, on any head. Another
+// head than the built-in one (--model ict.ptm, --model avatar.glb) takes
+// PGFace's expression through the ARKit names their modes share, and keeps
+// its own identity (src/motion/learned_motion.h). Defaults (shipped models,
 // speaker ada, the sample speech) come from src/pipeline/defaults.h, which
 // predict, eval and finetune share. The work is src/pipeline/synth.h's.
 #include <algorithm>
@@ -67,8 +69,9 @@ void addSynthCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--data", o->data, "The dataset whose training clips --pose-model random|nn draw on");
   cmd->add_option("--face-model", o->faceModel,
-                  "pgface (the shipped model, for the built-in head), loudness (the jaw follows the loudness;\n"
-                  "any --model, e.g. an imported ICT-FaceKit), or a .face file (train pgface)")
+                  "pgface (the shipped model of the built-in head; it drives any --model whose modes carry ARKit's\n"
+                  "names, e.g. ICT-FaceKit or a glTF avatar, through them), loudness (the jaw follows the loudness;\n"
+                  "any --model), or a .face file (train pgface)")
       ->capture_default_str();
   cmd->add_option("--vid2vid", o->vid2vid,
                   "Refine every rendered frame with this image-to-image generator (train vid2vid, or a\n"

@@ -28,7 +28,7 @@ void addEncodingOptions(CLI::App& cmd, EncodingOptions& o) {
 void addSceneOptions(CLI::App& cmd, HeadVideoOptions& o) {
   cmd.add_option("--scene", o.scene, "A scene file (scenes/*.json); default: the built-in scene");
   cmd.add_option("-D", o.overrides, "Override a scene key: -D camera.width=256 -D samples=8");
-  cmd.add_option("--model", o.model, "A face model (.ptm) instead of the scene's; 'builtin' for the built-in head");
+  cmd.add_option("--model", o.model, "A face model (.ptm, or a glTF 2.0 avatar .glb/.gltf) instead of the scene's; 'builtin' for the built-in head");
 }
 
 HeadVideoOptions withGlobalOptions(HeadVideoOptions options) {

@@ -8,22 +8,13 @@
 #include <vector>
 
 #include "src/export/take.h"
+#include "src/face/arkit_blendshapes.h"
 
 namespace posetalk {
 
-// The 52 ARKit blendshapes as Live Link Face names its columns
-// (EyeBlinkLeft ... TongueOut), in its order.
-const std::vector<std::string>& arkitCurveNames();
-
-// For each of the 52 curves, the expression modes of a model (by index into
-// `expressionNames`) whose mean drives it; empty if the model has none.
-// Names match without regard to case, with _L/_R and Left/Right alike
-// (ICT-FaceKit's eyeBlink_L is EyeBlinkLeft); a mode without a side drives
-// both sides (the built-in head's browDown: BrowDownLeft and BrowDownRight);
-// a curve without a side takes the mean of the model's two sides
-// (ICT-FaceKit's browInnerUp_L and _R: BrowInnerUp); the built-in head's
-// mouthRollIn rolls both lips in: MouthRollLower and MouthRollUpper.
-std::vector<std::vector<int>> arkitCurveSources(const std::vector<std::string>& expressionNames);
+// The curves and how a model's modes drive them: arkitCurveNames() and
+// arkitCurveSources() (src/face/arkit_blendshapes.h, which the glTF avatar
+// import and synth's retargeting share).
 
 // "HH:MM:SS:FF.mmm", Live Link Face's timecode of frame i: FF the frame in
 // its second at the nominal rate (29.97 counts 0-29), .mmm the fraction of

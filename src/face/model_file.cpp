@@ -1,6 +1,7 @@
 #include "src/face/model_file.h"
 
 #include "src/face/builtin_head.h"
+#include "src/face/gltf_importer.h"
 
 #include <nlohmann/json.hpp>
 
@@ -194,7 +195,11 @@ MorphableModel loadModel(const std::string& path) {
 }
 
 MorphableModel loadModelNamed(const std::string& name) {
-  return name == "builtin" ? makeBuiltinHead() : loadModel(name);
+  if (name == "builtin") return makeBuiltinHead();
+  // An avatar straight from its .glb: imported on each load with the
+  // automatic ARKit names (`model import --gltf` keeps a blendshape map's).
+  if (isGltfPath(name)) return importGltf(name);
+  return loadModel(name);
 }
 
 }  // namespace posetalk

@@ -20,7 +20,8 @@ constexpr uint32_t kModelFileVersion = 1;
 
 void saveModel(const MorphableModel& model, const std::string& path);
 MorphableModel loadModel(const std::string& path);
-// "builtin" (the generated head) or a .ptm file.
+// "builtin" (the generated head), a .ptm file, or a glTF 2.0 avatar (.glb,
+// .gltf: gltf_importer.h).
 MorphableModel loadModelNamed(const std::string& name);
 
 }  // namespace posetalk

@@ -8,6 +8,8 @@
 #include "src/audio/speech_features.h"
 #include "src/core/error.h"
 #include "src/core/random.h"
+#include "src/face/arkit_blendshapes.h"
+#include "src/face/model_file.h"
 #include "src/motion/lip_closure.h"
 #include "src/motion/pose_baselines.h"
 #include "src/motion/pgface.h"
@@ -20,15 +22,35 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
   std::unique_ptr<FaceGenerator> face;
   std::unique_ptr<PoseGenerator> pose;
   std::unique_ptr<DatasetInfo> data;
+  std::unique_ptr<ExpressionRetarget> retarget;
+  std::vector<std::string> predictedNames = model.expressionNames;  // of the modes the coefficients are of
   std::string featureType, rateOf;
   int fpsNum = 30, fpsDen = 1;
   if (!o.faceModel.empty()) {
     face = std::make_unique<FaceGenerator>(o.faceModel);
     const FaceModelInfo& fi = face->info();
     if (fi.config.identityDims != model.identityCount() || fi.config.expressionDims != model.expressionCount()) {
-      fail("--face-model {}: drives a model of {} identity + {} expression modes, the head has {} + {} (give --face-model "
-           "loudness, or a PGFace trained on a dataset of this head: dataset synth --model, train pgface)",
-           o.faceModel, fi.config.identityDims, fi.config.expressionDims, model.identityCount(), model.expressionCount());
+      // Another head than PGFace's (an ICT-FaceKit head, a glTF avatar):
+      // its expression modes are driven through the names they share with
+      // the modes PGFace predicts (ARKit's), its identity is its own.
+      auto cannot = [&](const std::string& why) {
+        fail("--face-model {}: drives a model of {} identity + {} expression modes, the head {} has {} + {}{} (give "
+             "--face-model loudness, or a PGFace trained on a dataset of this head: dataset synth --model, train pgface)",
+             o.faceModel, fi.config.identityDims, fi.config.expressionDims, model.name, model.identityCount(),
+             model.expressionCount(), why);
+      };
+      MorphableModel trainedOn;
+      try {
+        trainedOn = loadModelNamed(fi.morphableModel);
+      } catch (const Error&) {
+        cannot(fmt::format(", and its own model {} is not here to match names with", fi.morphableModel));
+      }
+      if (trainedOn.identityCount() != fi.config.identityDims || trainedOn.expressionCount() != fi.config.expressionDims) {
+        cannot(fmt::format(", and its own model {} is another now", fi.morphableModel));
+      }
+      retarget = std::make_unique<ExpressionRetarget>(trainedOn.expressionNames, model.expressionNames);
+      if (retarget->driven() == 0) cannot(", and none of the head's modes has a name of PGFace's (ARKit's: jawOpen, mouthClose, ...)");
+      predictedNames = trainedOn.expressionNames;
     }
     featureType = fi.featureType, fpsNum = fi.fpsNum, fpsDen = fi.fpsDen, rateOf = "--face-model " + o.faceModel;
   }
@@ -82,7 +104,10 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
                                      : pose->generate(features, o.speaker, nullptr, o.seed, o.postfilter);
   }
   // No face model: the model's neutral face (identity and expression 0).
-  const size_t ni = size_t(model.identityCount()), ne = size_t(model.expressionCount()), k = ni + ne;
+  // With a retarget, the coefficients are of PGFace's own model (ni, ne).
+  const size_t headIdentity = size_t(model.identityCount()), headExpression = size_t(model.expressionCount());
+  const size_t ni = face ? size_t(face->info().config.identityDims) : headIdentity;
+  const size_t ne = face ? size_t(face->info().config.expressionDims) : headExpression, k = ni + ne;
   NpyArray coefficients;
   if (face) {
     coefficients = face->generate(features, poses, o.speaker);
@@ -95,8 +120,8 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
   const NpyArray p = resampleFeatures(posesToNpy(poses), modelFps, o.fps);
   const NpyArray c = resampleFeatures(coefficients, modelFps, o.fps);
   poses_ = posesFromNpy(p);
-  identity_ = Eigen::VectorXf::Zero(Eigen::Index(ni));
-  for (size_t i = 0; i < c.rows(); ++i) {
+  identity_ = Eigen::VectorXf::Zero(Eigen::Index(headIdentity));
+  for (size_t i = 0; i < c.rows() && !retarget; ++i) {
     for (size_t d = 0; d < ni; ++d) identity_[Eigen::Index(d)] += c.data[i * k + d] / float(c.rows());
   }
   expression_.shape = {c.rows(), ne};
@@ -104,9 +129,16 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
     expression_.data.insert(expression_.data.end(), c.data.begin() + long(i * k + ni), c.data.begin() + long((i + 1) * k));
   }
   // On the video's frames, after the resampling that would smear a closure
-  // one frame long.
+  // one frame long; on PGFace's own modes, whose names the closures know.
   if (face && o.lipClosures && !phones.empty()) {
-    applyArticulation(phones, o.fps, expression_.rows(), model.expressionNames, expression_.data.data(), ne, 0);
+    applyArticulation(phones, o.fps, expression_.rows(), predictedNames, expression_.data.data(), ne, 0);
+  }
+  if (retarget) {
+    NpyArray onHead;
+    onHead.shape = {expression_.rows(), headExpression};
+    onHead.data.resize(expression_.rows() * headExpression);
+    for (size_t i = 0; i < expression_.rows(); ++i) retarget->apply(&expression_.data[i * ne], &onHead.data[i * headExpression]);
+    expression_ = std::move(onHead);
   }
 }
 

@@ -3,7 +3,10 @@
 // frame rate (a few hundred bytes a frame, so an hour is tens of MB, not
 // frames) and served frame by frame at the video's rate (linearly
 // resampled when the rates differ). The identity is PGFace's mean over the
-// whole audio: one person, one face shape for the video.
+// whole audio: one person, one face shape for the video. A head other than
+// the one PGFace was trained on (an ICT-FaceKit head, a glTF avatar) keeps
+// its own identity, and its expression modes take PGFace's through the names
+// they share (ARKit's; src/face/arkit_blendshapes.h).
 #pragma once
 
 #include <string>

@@ -169,7 +169,7 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
                       : learned.poseBaseline.empty()  ? pm
                                                       : "";
   const bool loudness = o.faceModel == "loudness";
-  // The jaw that follows the loudness needs no face model: any head (--model ict.ptm) can use it.
+  // The jaw that follows the loudness needs no face model: any head can use it.
   learned.faceModel = loudness ? "" : o.faceModel == "pgface" ? shippedModel("pgface.face", "--face-model") : o.faceModel;
   result.poseSource = learned.poseModel.empty() || pm == "mean" ? pm : learned.poseModel;
   result.faceSource = loudness ? "loudness-driven jaw" : learned.faceModel;
