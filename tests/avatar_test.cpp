@@ -438,7 +438,8 @@ TEST(Avatar, TalksInSynthItsLipsByPgFaceItsHeadByPoseGan) {
   const test::CommandResult r = test::posetalk(
       "synth --text " + quote("Papa made a big map. Bob ate a plum by the pool, and mama sang.") + " --model " +
       quote(dir / "head.glb") + " --width 64 --height 64 -D samples=1 -o " + quote(dir / "talk.mp4") + " --export " +
-      quote(dir / "talk.glb") + " --export " + quote(dir / "obj/frame.####.obj"));
+      quote(dir / "talk.glb") + " --export " + quote(dir / "obj/frame.####.obj") + " --export " +
+      quote(dir / "talk.openface.csv") + " --export " + quote(dir / "talk.npy"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const MorphableModel m = loadModelNamed(dir / "head.glb");
   const Animation anim = animationOf(dir / "talk.glb");
@@ -454,6 +455,12 @@ TEST(Avatar, TalksInSynthItsLipsByPgFaceItsHeadByPoseGan) {
     EXPECT_EQ(anim.weights[i * modes + fat], 0.0f) << "a mode no name reaches stays at rest";
   }
   EXPECT_GT(hi - lo, 0.1f) << "PGFace's jaw opens and closes the avatar's through the name jawOpen";
+  // The trackers' files of the same run: a row per frame; the 257-vector's
+  // exp holds the avatar's modes in its order (jawOpen's weight the .glb's).
+  EXPECT_EQ(readPoseCsv(dir / "talk.openface.csv").poses.size(), anim.frames);
+  const NpyArray v = readNpy(dir / "talk.npy");
+  ASSERT_EQ(v.rows(), anim.frames);
+  for (size_t i = 0; i < anim.frames; ++i) EXPECT_EQ(v.data[i * 257 + 80 + jaw], anim.weights[i * modes + jaw]) << i;
   // The head turns: PoseGAN's pose (the rotation keys) is not one rotation.
   double turn = 0;
   const Eigen::Quaterniond q0(anim.rotations[3], anim.rotations[0], anim.rotations[1], anim.rotations[2]);

@@ -16,6 +16,7 @@
 
 #include "src/core/npy.h"
 #include "src/data/pose_csv.h"
+#include "src/data/tracker_import.h"
 #include "src/face/ict_importer.h"
 #include "src/face/model_file.h"
 #include "tests/test_support.h"
@@ -303,6 +304,137 @@ TEST(Export, BuiltinHeadGlbCsvAndObjMatchPosetalksOwnFrames) {
     }
     EXPECT_LT(maxDistance(vertices, expectedVertices(model, take, i)), 1e-5) << name;
   }
+}
+
+// A binary little-endian PLY's vertex positions (x y z, the first three
+// float properties) and its face count, read by this test, not the writer.
+std::vector<Eigen::Vector3d> readPly(const std::string& path, size_t& faces, bool& texcoords) {
+  const std::string b = test::readFile(path);
+  const size_t end = b.find("end_header\n");
+  EXPECT_NE(end, std::string::npos) << path;
+  std::istringstream header(b.substr(0, end));
+  size_t vertices = 0, properties = 0;
+  texcoords = false;
+  bool inVertex = false;
+  for (std::string line; std::getline(header, line);) {
+    std::istringstream w(line);
+    std::string word, kind;
+    w >> word;
+    if (word == "format") {
+      EXPECT_EQ(line, "format binary_little_endian 1.0");
+    }
+    if (word == "element") {
+      w >> kind;
+      inVertex = kind == "vertex";
+      (inVertex ? vertices : faces) = 0;
+      w >> (inVertex ? vertices : faces);
+    }
+    if (word == "property" && inVertex) {
+      std::string type, name;
+      w >> type >> name;
+      EXPECT_EQ(type, "float");
+      texcoords |= name == "s";
+      ++properties;
+    }
+  }
+  std::vector<Eigen::Vector3d> out;
+  const char* p = b.data() + end + 11;
+  for (size_t v = 0; v < vertices; ++v) {
+    float xyz[3];
+    std::memcpy(xyz, p + v * properties * 4, 12);
+    out.emplace_back(xyz[0], xyz[1], xyz[2]);
+  }
+  const size_t faceBytes = b.size() - (end + 11) - vertices * properties * 4;
+  EXPECT_EQ(faceBytes, faces * 13) << "each face: a count byte and three uint32 indices";
+  return out;
+}
+
+TEST(Export, OpenFaceCsvDeep3dVectorsAndPlyRoundTripThroughTheImporters) {
+  ScratchDir dir;
+  const MorphableModel model = loadModelNamed("builtin");
+  const int frames = 9, ni = model.identityCount(), ne = model.expressionCount();
+  const Take take = makeTake(model, dir / "take", frames, 4);
+  const test::CommandResult r =
+      test::posetalk("export --motion " + quote(dir / "take") + " -o " + quote(dir / "t.openface.csv") + " -o " +
+                     quote(dir / "t.npy") + " -o " + quote(dir / "ply/frame.####.ply"));
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+
+  // OpenFace's CSV through the reader `dataset import --openface` uses.
+  const std::string header = test::readFile(dir / "t.openface.csv").substr(0, 60);
+  EXPECT_EQ(header.rfind("frame, face_id, timestamp, confidence, success, ", 0), 0u) << "OpenFace's own header: " << header;
+  const PoseSequence poses = readPoseCsv(dir / "t.openface.csv");
+  ASSERT_EQ(poses.poses.size(), size_t(frames));
+  for (int i = 0; i < frames; ++i) {
+    const HeadPose &a = poses.poses[size_t(i)], &b = take.poses[size_t(i)];
+    EXPECT_NEAR(a.tx, b.tx, 1e-4);
+    EXPECT_NEAR(a.ty, b.ty, 1e-4);
+    EXPECT_NEAR(a.tz, b.tz, 1e-4);
+    EXPECT_NEAR(a.pitch, b.pitch, 1e-6);
+    EXPECT_NEAR(a.yaw, b.yaw, 1e-6);
+    EXPECT_NEAR(a.roll, b.roll, 1e-6);
+    EXPECT_EQ(poses.frames[size_t(i)], i + 1);
+    EXPECT_TRUE(poses.success[size_t(i)]);
+    EXPECT_NEAR(poses.timestamps[size_t(i)], i / kFps, 1e-6);
+  }
+
+  // The 257-vectors through the reader `dataset import --coeffs` uses: id
+  // 0:80 and exp 80:144 are the take's (the model's modes first, then 0).
+  const FaceCoefficients c = readDeep3dCoefficients(dir / "t.npy");
+  ASSERT_EQ(c.values.rows(), size_t(frames));
+  ASSERT_EQ(c.values.cols(), 144u);
+  for (int i = 0; i < frames; ++i) {
+    const float* row = &c.values.data[size_t(i) * 144];
+    // (The take's one identity is the mean of its rows': equal within rounding.)
+    for (int k = 0; k < 80; ++k) EXPECT_FLOAT_EQ(row[k], k < ni ? take.coeffs[size_t(i) * size_t(ni + ne) + size_t(k)] : 0.0f) << i << " id " << k;
+    for (int k = 0; k < 64; ++k) EXPECT_EQ(row[80 + k], k < ne ? coefficient(model, take, i, model.expressionNames[size_t(k)]) : 0.0f) << i << " exp " << k;
+  }
+  // angle and trans in Deep3DFaceRecon's own terms: world = Rz Ry Rx * shape
+  // + trans in units of 100 mm, the camera at z = 10 looking down -z; so the
+  // scene (camera at the origin, metres) is 0.1 * (world - (0, 0, 10)).
+  const NpyArray raw = readNpy(dir / "t.npy");
+  for (int i : {0, frames - 1}) {
+    const float* v = &raw.data[size_t(i) * 257];
+    const Eigen::Matrix3d rot = (Eigen::AngleAxisd(v[226], Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(v[225], Eigen::Vector3d::UnitY()) *
+                                 Eigen::AngleAxisd(v[224], Eigen::Vector3d::UnitX())).toRotationMatrix();
+    const Eigen::Vector3d trans(v[254], v[255], v[256]);
+    const float* row = &take.coeffs[size_t(i) * size_t(ni + ne)];
+    const Eigen::VectorXf shape = model.evaluate(Eigen::Map<const Eigen::VectorXf>(row, ni), Eigen::Map<const Eigen::VectorXf>(row + ni, ne));
+    std::vector<Eigen::Vector3d> deep3d;
+    for (int k = 0; k < model.vertexCount(); ++k) {
+      const Eigen::Vector3d world = rot * (0.01 * shape.segment<3>(3 * k).cast<double>()) + trans;
+      deep3d.push_back(0.1 * (world - Eigen::Vector3d(0, 0, 10)));
+    }
+    EXPECT_LT(maxDistance(deep3d, expectedVertices(model, take, i)), 1e-5) << "frame " << i + 1 << ": metres";
+  }
+
+  // One binary PLY per frame, each the posed head.
+  size_t plys = 0;
+  for (const auto& e : fs::directory_iterator(dir / "ply")) plys += e.path().extension() == ".ply";
+  EXPECT_EQ(plys, size_t(frames));
+  for (int i : {0, frames - 1}) {
+    char name[32];
+    std::snprintf(name, sizeof name, "ply/frame.%04d.ply", i + 1);
+    size_t faces = 0;
+    bool st = false;
+    EXPECT_LT(maxDistance(readPly(dir / name, faces, st), expectedVertices(model, take, i)), 1e-6) << name;
+    EXPECT_EQ(faces, size_t(model.triangleCount()));
+    EXPECT_TRUE(st) << "texture coordinates";
+  }
+
+  // A model whose modes do not fit the 257-vector: one line, nothing written.
+  MorphableModel big = model;
+  big.identityBasis = Eigen::MatrixXf::Zero(big.mean.size(), 81);
+  big.identityNames.assign(81, "id");
+  saveModel(big, dir / "big.ptm");
+  fs::create_directories(dir / "out");
+  const test::CommandResult bad = test::posetalk("export --motion " + quote(dir / "take/poses.csv") + " --model " + quote(dir / "big.ptm") +
+                                                 " -o " + quote(dir / "out/t.npy") + " -o " + quote(dir / "out/t.openface.csv"));
+  EXPECT_EQ(bad.exitCode, 1);
+  ASSERT_EQ(bad.errLines().size(), 1u) << bad.err;
+  EXPECT_NE(bad.err.find("-o " + dir / "out/t.npy" + ": model " + big.name + ": its 81 identity and " + std::to_string(ne) +
+                         " expression modes do not fit Deep3DFaceRecon's 257-vector"),
+            std::string::npos) << bad.err;
+  EXPECT_TRUE(fs::is_empty(dir / "out")) << "neither file";
 }
 
 TEST(Export, IctFaceKitHeadExportsAll53Modes) {

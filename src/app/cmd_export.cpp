@@ -48,7 +48,9 @@ void addExportCommand(CLI::App& app) {
       "Hand a take to other tools: a predict folder's motion as glTF 2.0 (.glb: the head mesh with\n"
       "a morph target per expression mode, its texture, and an animation of the weights and the head's\n"
       "rotation and translation, one key per frame; metres, +y up), ARKit curves in Live Link Face's\n"
-      "CSV layout (.csv, for Unreal and Blender), or one OBJ per frame (frame.####.obj). The format\n"
+      "CSV layout (.csv, for Unreal and Blender), one OBJ or binary PLY per frame (frame.####.obj,\n"
+      "frame.####.ply), or as trackers write it for research code: OpenFace 2.0's pose CSV\n"
+      "(take.openface.csv) and Deep3DFaceRecon's 257-vectors ([frames, 257] .npy). The format\n"
       "follows the name; several -o in one run. docs/exports.md says how to load each.");
   cmd->add_option("--motion", o->motion, "A folder with poses.csv (and coeffs.npy), as predict writes, or a pose CSV")
       ->required();
@@ -57,7 +59,8 @@ void addExportCommand(CLI::App& app) {
                                        "default scene), a .ptm or a glTF 2.0 avatar (.glb)")
       ->capture_default_str();
   cmd->add_option("--fps", o->fps, "The video's frame rate (default: what the pose CSV's timestamps say, e.g. 30 or 30000/1001)");
-  cmd->add_option("-o,--output", o->outputs, "An export: take.glb, take.csv or obj/frame.####.obj (repeatable)")
+  cmd->add_option("-o,--output", o->outputs, "An export: take.glb, take.csv, take.openface.csv, take.npy, obj/frame.####.obj or\n"
+                                          "ply/frame.####.ply (repeatable)")
       ->required();
 
   cmd->callback([o] {
@@ -66,6 +69,7 @@ void addExportCommand(CLI::App& app) {
     const MotionFiles files = motionFiles(o->motion, o->coeffs);
     const PoseSequence poses = readPoseCsv(files.poses);
     const MorphableModel model = loadModelNamed(o->model);
+    exports.check(model);
     ExportTake take;
     take.fps = o->fps.empty() ? frameRateOf(poses, files.poses) : parseFrameRate(o->fps).value();
     take.poses = poses.poses;

@@ -78,7 +78,9 @@ void addSynthCommand(CLI::App& app) {
                   "TorchScript module: forward(render_t, render_prev, generated_prev), [1,3,H,W] in [-1,1])");
   cmd->add_option("--export", o->exports,
                   "Also write the video's motion, from the same run: take.glb (glTF 2.0), take.csv (Live Link\n"
-                  "Face's ARKit curves) or obj/frame.####.obj (repeatable; as `posetalk export`, docs/exports.md)")
+                  "Face's ARKit curves), take.openface.csv (OpenFace's poses), take.npy (Deep3DFaceRecon's\n"
+                  "257-vectors), obj/frame.####.obj or ply/frame.####.ply (repeatable; as `posetalk export`,\n"
+                  "docs/exports.md)")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   addLipClosureFlag(*cmd, *noLipClosures);

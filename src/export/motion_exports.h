@@ -3,7 +3,10 @@
 //
 //   .glb               glTF 2.0 binary (gltf_export.h)
 //   .csv               ARKit curves in Live Link Face's layout (live_link_csv.h)
+//   .openface.csv      head poses as OpenFace 2.0's FeatureExtraction CSV (tracker_exports.h)
+//   .npy               Deep3DFaceRecon 257-vectors, [frames, 257] (tracker_exports.h)
 //   frame.####.obj     one OBJ per frame (obj_sequence.h); %04d works too
+//   frame.####.ply     one binary PLY per frame (tracker_exports.h)
 #pragma once
 
 #include <memory>
@@ -15,7 +18,7 @@
 
 namespace posetalk {
 
-enum class ExportFormat { kGltfBinary, kLiveLinkCsv, kObjSequence };
+enum class ExportFormat { kGltfBinary, kLiveLinkCsv, kOpenFaceCsv, kDeep3dVectors, kObjSequence, kPlySequence };
 
 // The format `path` asks for by its extension (any case). A UsageError
 // "<option> <path>: ..." for an extension posetalk does not export.
@@ -31,6 +34,10 @@ class MotionExports {
   ~MotionExports();
   bool empty() const { return outputs_.empty(); }
 
+  // Throws naming the option and path if a format cannot hold this model's
+  // motion (a model with more modes than Deep3DFaceRecon's 257-vector has),
+  // so that synth finds out before it renders.
+  void check(const MorphableModel& model) const;
   // Writes every file of the take under its temporary name (an Error naming
   // the option and path on a full disk); nothing is at the paths yet.
   void write(const MorphableModel& model, const ExportTake& take);
@@ -45,8 +52,8 @@ class MotionExports {
   struct Output {
     std::string path;
     ExportFormat format;
-    std::unique_ptr<AtomicOutput> file;                // .glb and .csv
-    std::vector<std::unique_ptr<AtomicOutput>> frames;  // an OBJ sequence, once written
+    std::unique_ptr<AtomicOutput> file;                // one file
+    std::vector<std::unique_ptr<AtomicOutput>> frames;  // an OBJ or PLY sequence, once written
   };
   std::string option_;
   std::vector<Output> outputs_;

@@ -132,6 +132,7 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   // A bad scene or model fails here, before any work.
   HeadVideo& head = session ? session->head(video) : *(own = std::make_unique<HeadVideo>(video));
   MotionExports exports(o.exports, "--export");  // and a bad or unwritable export
+  exports.check(head.model());
   const int width = head.scene().render.camera.width, height = head.scene().render.camera.height;
   const bool chunk = o.frames.first > 0 || o.frames.end != INT64_MAX;
   if (chunk && !o.vid2vid.empty()) {
