@@ -580,6 +580,8 @@ TEST(Avatar, BadFilesAreOneLineAndWriteNothing) {
   expectOneLine(import(dir / "cut.glb"), dir / "cut.glb", "truncated", out);
   std::ofstream(dir / "notglb.glb") << "{\"asset\": {\"version\": \"2.0\"}}";
   expectOneLine(import(dir / "notglb.glb"), dir / "notglb.glb", "not a glTF binary", out);
+  std::ofstream(dir / "notgltf.gltf") << "PTMODEL";
+  expectOneLine(import(dir / "notgltf.gltf"), dir / "notgltf.gltf", "not a glTF file: neither a glTF binary nor glTF JSON", out);
   // Morph target counts that do not match the mesh: its default weights,
   // its names, a target's length.
   const std::string weights = write("weights.glb", [](tinygltf::Model& m) { m.meshes[0].weights.push_back(0); });

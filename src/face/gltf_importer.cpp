@@ -68,8 +68,14 @@ std::string glbJson(const std::string& path, const std::string& b) {
   return b.substr(20, jsonLength);
 }
 
-void checkRequiredExtensions(const std::string& path, const std::string& jsonText) {
-  const json j = parseJsonText(jsonText, path);
+void checkRequiredExtensions(const std::string& path, const std::string& jsonText, bool binary) {
+  json j;
+  try {
+    j = json::parse(jsonText);
+  } catch (const json::exception& e) {
+    fail("{}: {} ({})", path, binary ? "damaged .glb: its JSON chunk is not valid JSON" : "not a glTF file: neither a glTF binary nor glTF JSON",
+         jsonProblem(e));
+  }
   if (!j.is_object()) fail("{}: not a glTF file (its JSON is not an object)", path);
   if (!j.contains("extensionsRequired")) return;
   for (const json& e : j.at("extensionsRequired")) {
@@ -315,7 +321,7 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
   if (!binary && lower(fs::path(path).extension().string()) == ".glb") {
     fail("{}: not a glTF binary (.glb files start with \"glTF\")", path);
   }
-  checkRequiredExtensions(path, binary ? glbJson(path, bytes) : bytes);
+  checkRequiredExtensions(path, binary ? glbJson(path, bytes) : bytes, binary);
 
   tinygltf::TinyGLTF loader;
   tinygltf::Model m;
