@@ -558,6 +558,56 @@ TEST(PosePostfilter, CalibrationGivesTheRealSpreadAndSpeed) {
   EXPECT_TRUE(still.solve().identity());
 }
 
+TEST(PosePostfilter, TheTakesLevelMovesTowardsThePersonsSpread) {
+  // Identity gains, a level target per dimension over 256-frame windows.
+  PosePostfilter f;
+  f.spreadWindow = 256;
+  std::vector<float> take = slowAndFast(600, 0.5, 0.1);
+  std::vector<double> have(6);
+  for (size_t k = 0; k < 6; ++k) have[k] = std::sqrt(windowedSpread(take.data(), 600, k, 256));
+  f.spread = {2 * have[0], have[1], 0.5 * have[2], 100 * have[3], 0.01 * have[4], 0};
+  std::vector<float> levelled = take;
+  applyPostfilter(f, 30, levelled.data(), 600);
+  const double a = kLevelStrength;
+  const double expected[6] = {std::pow(2.0, a), 1, std::pow(0.5, a), std::min(std::pow(100.0, a), kLevelLimit),
+                              std::max(std::pow(0.01, a), 1 / kLevelLimit), 1};
+  for (size_t k = 0; k < 6; ++k) {
+    EXPECT_EQ(levelled[k], take[k]) << "the first frame stays, dimension " << k;
+    EXPECT_NEAR(std::sqrt(windowedSpread(levelled.data(), 600, k, 256)) / have[k], expected[k], 1e-4) << "dimension " << k;
+  }
+  // A take of one window or less keeps the generator's level (within a
+  // window it follows the speech); at one and a half windows, half the strength.
+  for (size_t frames : {200, 256}) {
+    std::vector<float> shortTake(take.begin(), take.begin() + long(frames * 6)), same = shortTake;
+    applyPostfilter(f, 30, same.data(), frames);
+    EXPECT_EQ(same, shortTake) << frames << " frames";
+  }
+  std::vector<float> mid(take.begin(), take.begin() + 384 * 6), midAfter = mid;
+  applyPostfilter(f, 30, midAfter.data(), 384);
+  const double midHave = std::sqrt(windowedSpread(mid.data(), 384, 0, 256));
+  EXPECT_NEAR(std::sqrt(windowedSpread(midAfter.data(), 384, 0, 256)) / midHave,
+              std::pow(f.spread[0] / midHave, 0.5 * kLevelStrength), 1e-4);
+  // A head that does not move stays still.
+  std::vector<float> still(600 * 6, 0.25f), stillAfter = still;
+  applyPostfilter(f, 30, stillAfter.data(), 600);
+  EXPECT_EQ(stillAfter, still);
+  // The windows: every window / 4 frames, and one more that ends at the last frame.
+  std::vector<float> ramp(300 * 6);
+  for (size_t t = 0; t < 300; ++t) ramp[t * 6] = float(t);
+  const double window = 256, rampVariance = (window * window - 1) / 12;  // of any 256 consecutive integers
+  EXPECT_NEAR(windowedSpread(ramp.data(), 300, 0, 256), rampVariance, 1e-6);
+  EXPECT_NEAR(windowedSpread(ramp.data(), 100, 0, 256), (100.0 * 100 - 1) / 12, 1e-6) << "shorter: the whole take";
+  // Calibration gives the real windows' spread as the target.
+  PostfilterSums sums;
+  sums.add(slowAndFast(256, 0.5, 0.2), slowAndFast(256, 1, 0.1), 30);
+  const PosePostfilter solved = sums.solve();
+  const std::vector<float> real = slowAndFast(256, 1, 0.1);
+  EXPECT_EQ(solved.spreadWindow, 256);
+  for (size_t k = 0; k < 6; ++k) {
+    EXPECT_NEAR(solved.spread[k], std::sqrt(windowedSpread(real.data(), 256, k, 256)), 1e-5) << "dimension " << k;
+  }
+}
+
 TEST(MotionRealism, DiversityIsTheMeanDifferenceOfTwoTakes) {
   DiversitySums d;
   std::vector<HeadPose> a = turning(100, 1), b = a;

@@ -141,6 +141,10 @@ json infoToJson(const PoseModelInfo& m) {
     json js = torchutil::speakerPosesJson(s.name, s.poses);
     if (!s.postfilter.identity()) {
       js["postfilter"] = {{"sigmas_s", s.postfilter.sigmas}, {"gains", s.postfilter.gains}};
+      if (s.postfilter.levels()) {
+        js["postfilter"]["spread"] = s.postfilter.spread;
+        js["postfilter"]["spread_window"] = s.postfilter.spreadWindow;
+      }
     }
     speakers.push_back(js);
   }
@@ -184,6 +188,14 @@ PoseModelInfo infoFromJson(const json& j, const std::string& file) {
         }
       }
       if (!ok) fail("{}: speakers[{}].postfilter.gains: expected 6 rows of {} gains between 0 and 100", file, i, kPostfilterBands);
+      if (f.has("spread")) {  // version 4: the take's level
+        const std::vector<float> spread = f.numbers("spread", 6);
+        for (size_t k = 0; k < 6; ++k) {
+          if (!(spread[k] >= 0 && spread[k] < 100)) fail("{}: speakers[{}].postfilter.spread: expected 6 spreads of 0 to 100", file, i);
+          sp.postfilter.spread[k] = spread[k];
+        }
+        sp.postfilter.spreadWindow = f.integer("spread_window", 2, 1 << 16);
+      }
     }
     m.speakers.push_back(sp);
   }
@@ -503,6 +515,10 @@ PoseModelInfo calibratePoseModel(const std::string& modelPath, const std::string
     }
     if (sums.windows == 0) continue;
     sp.postfilter = sums.solve();
+    // The windows were in degrees and millimetres; generate() filters the
+    // speaker's normalized poses, so the level targets are divided by the
+    // normalization's spread (the gains are ratios and need nothing).
+    for (size_t k = 0; k < 6; ++k) sp.postfilter.spread[k] /= std::max(1e-12, double(sp.poses.std[k]));
     calibrated = true;
   }
   if (!calibrated) fail("--data {}: none of the pose model's speakers has a clip of {} frames there", dataset, window);

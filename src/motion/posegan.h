@@ -52,8 +52,9 @@
 
 namespace posetalk {
 
-// 2: the noise input; 3: the motion postfilter (versions 1 and 2 still load, unfiltered)
-constexpr int kPoseModelVersion = 3;
+// 2: the noise input; 3: the motion postfilter; 4: its take level (versions 1 and 2 still load,
+// unfiltered; version 3 without the level)
+constexpr int kPoseModelVersion = 4;
 
 struct PoseGanConfig {
   int featureDims = 29;
