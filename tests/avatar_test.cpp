@@ -358,6 +358,30 @@ TEST(Avatar, ImportsWithItsTransformUnitsNamesAndTexture) {
   EXPECT_EQ(text.sourceFiles.size(), 3u) << "the .gltf, its .bin and its .png";
 }
 
+// The file's default morph weights are the face a viewer shows at rest: the
+// rest shape holds them (the node's weights over the mesh's), and each mode
+// moves from there.
+TEST(Avatar, DefaultWeightsAreTheRestFace) {
+  ScratchDir dir;
+  const Avatar a = makeAvatar(arkitShapes());
+  const std::vector<unsigned char> png = solidPng(dir / "skin.png", 30, 170, 60);
+  AvatarWriter onMesh(a);
+  onMesh.embedTexture(png);
+  onMesh.m.meshes[0].weights[0] = 0.5;  // jawOpen half open in the file
+  onMesh.writeGlb(dir / "mesh.glb");
+  const MorphableModel m = importGltf(dir / "mesh.glb");
+  EXPECT_LT(maxDistance(m, withMode(m, "", 0), expectedMillimetres(a, {{"jawOpen", 0.5}})), 1e-4) << "rest";
+  EXPECT_LT(maxDistance(m, withMode(m, "jawOpen", 1), expectedMillimetres(a, {{"jawOpen", 1.5}})), 1e-4) << "jawOpen from there";
+  AvatarWriter onNode(a);
+  onNode.embedTexture(png);
+  onNode.m.meshes[0].weights[0] = 0.5;
+  onNode.m.nodes[1].weights.assign(a.targets.size(), 0.0);
+  onNode.m.nodes[1].weights[1] = 1;  // the node's: MouthClose, and no jawOpen
+  onNode.writeGlb(dir / "node.glb");
+  const MorphableModel n = importGltf(dir / "node.glb");
+  EXPECT_LT(maxDistance(n, withMode(n, "", 0), expectedMillimetres(a, {{"MouthClose", 1}})), 1e-4) << "the node's weights";
+}
+
 TEST(Avatar, BlendshapeMapNamesOtherTargets) {
   ScratchDir dir;
   auto shapes = arkitShapes();
@@ -458,9 +482,9 @@ TEST(Avatar, TalksInSynthItsLipsByPgFaceItsHeadByPoseGan) {
   // The trackers' files of the same run: a row per frame; the 257-vector's
   // exp holds the avatar's modes in its order (jawOpen's weight the .glb's).
   EXPECT_EQ(readPoseCsv(dir / "talk.openface.csv").poses.size(), anim.frames);
-  const NpyArray v = readNpy(dir / "talk.npy");
-  ASSERT_EQ(v.rows(), anim.frames);
-  for (size_t i = 0; i < anim.frames; ++i) EXPECT_EQ(v.data[i * 257 + 80 + jaw], anim.weights[i * modes + jaw]) << i;
+  const NpyArray coeffs = readNpy(dir / "talk.npy");
+  ASSERT_EQ(coeffs.rows(), anim.frames);
+  for (size_t i = 0; i < anim.frames; ++i) EXPECT_EQ(coeffs.data[i * 257 + 80 + jaw], anim.weights[i * modes + jaw]) << i;
   // The head turns: PoseGAN's pose (the rotation keys) is not one rotation.
   double turn = 0;
   const Eigen::Quaterniond q0(anim.rotations[3], anim.rotations[0], anim.rotations[1], anim.rotations[2]);
@@ -598,6 +622,21 @@ TEST(Avatar, BadFilesAreOneLineAndWriteNothing) {
     m.accessors[size_t(m.meshes[0].primitives[0].targets[2].at("POSITION"))].count -= 5;
   });
   expectOneLine(import(shortTarget), shortTarget, "morph target 2", out);
+  // Hostile sizes: a count whose byte size wraps around 2^64, a buffer view
+  // past its buffer (tinygltf would decode an image from it unchecked), an
+  // accessor of zeros with no buffer view and an absurd count.
+  const std::string wraps = write("wraps.glb", [](tinygltf::Model& m) {
+    m.accessors[size_t(m.meshes[0].primitives[0].attributes.at("POSITION"))].count = 6148914691236517206u;
+  });
+  expectOneLine(import(wraps), wraps, "6148914691236517206 elements, more than posetalk reads", out);
+  const std::string longView = write("longview.glb", [](tinygltf::Model& m) { m.bufferViews.back().byteLength += 4096; });
+  expectOneLine(import(longView), longView, "buffer view 10 runs past the end of its buffer", out);  // the image's
+  const std::string zeros = write("zeros.glb", [](tinygltf::Model& m) {
+    tinygltf::Accessor& a = m.accessors[size_t(m.meshes[0].primitives[0].attributes.at("POSITION"))];
+    a.bufferView = -1;
+    a.count = size_t(1) << 40;
+  });
+  expectOneLine(import(zeros), zeros, "1099511627776 elements, more than posetalk reads", out);
   // Maps: NaN (Python's json.dump writes it), a name that is not ARKit's, a
   // target the file does not have.
   std::ofstream(dir / "nan.json") << R"({"Fatten": {"jawOpen": NaN}})";

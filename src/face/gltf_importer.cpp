@@ -12,6 +12,7 @@
 #include <functional>
 #include <map>
 #include <set>
+#include <tuple>
 
 #include "src/core/error.h"
 #include "src/core/input_file.h"
@@ -77,6 +78,38 @@ void checkRequiredExtensions(const std::string& path, const std::string& jsonTex
          jsonProblem(e));
   }
   if (!j.is_object()) fail("{}: not a glTF file (its JSON is not an object)", path);
+  // tinygltf decodes embedded images from their buffer views while it loads,
+  // without checking the view against its buffer: checked here first.
+  auto size = [&](const json& o, const char* key) -> uint64_t {
+    if (!o.contains(key)) return 0;
+    const json& v = o.at(key);
+    if (!v.is_number_unsigned() || v.get<uint64_t>() > (uint64_t(1) << 53)) {
+      fail("{}: {} {}: expected a whole number of bytes, got {}", path, "a buffer or buffer view's", key, shortJson(v));
+    }
+    return v.get<uint64_t>();
+  };
+  const json none = json::array();
+  const json& buffers = j.contains("buffers") && j["buffers"].is_array() ? j["buffers"] : none;
+  const json& views = j.contains("bufferViews") && j["bufferViews"].is_array() ? j["bufferViews"] : none;
+  for (size_t v = 0; v < views.size(); ++v) {
+    const json& view = views[v];
+    if (!view.is_object()) fail("{}: buffer view {} is not an object", path, v);
+    const json& b = view.contains("buffer") ? view["buffer"] : json();
+    if (!b.is_number_unsigned() || b.get<uint64_t>() >= buffers.size() || !buffers[b.get<size_t>()].is_object()) {
+      fail("{}: buffer view {} names no buffer of the file", path, v);
+    }
+    if (size(view, "byteOffset") + size(view, "byteLength") > size(buffers[b.get<size_t>()], "byteLength")) {
+      fail("{}: buffer view {} runs past the end of its buffer (the file is truncated or damaged)", path, v);
+    }
+  }
+  if (j.contains("images") && j["images"].is_array()) {
+    for (size_t i = 0; i < j["images"].size(); ++i) {
+      const json& image = j["images"][i];
+      if (!image.is_object() || !image.contains("bufferView")) continue;
+      const json& v = image["bufferView"];
+      if (!v.is_number_unsigned() || v.get<uint64_t>() >= views.size()) fail("{}: image {} names no buffer view of the file", path, i);
+    }
+  }
   if (!j.contains("extensionsRequired")) return;
   for (const json& e : j.at("extensionsRequired")) {
     const std::string name = e.is_string() ? e.get<std::string>() : shortJson(e);
@@ -86,6 +119,10 @@ void checkRequiredExtensions(const std::string& path, const std::string& jsonTex
     }
   }
 }
+
+// More elements than any head has (ICT-FaceKit: 26,719 vertices), so that a
+// declared count cannot make posetalk allocate without bound.
+constexpr size_t kMaxElements = size_t(1) << 24;
 
 // One element's components as floats: normalized integers to [0,1] or
 // [-1,1] (glTF 2.0 3.11), other integers as they are (KHR_mesh_quantization).
@@ -113,10 +150,17 @@ class Reader {
     const int n = tinygltf::GetNumComponentsInType(uint32_t(a.type));
     if (n != components) fail("{}: {} has {} components per element, expected {}", path_, what, n, components);
     const int size = tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType));
-    if (size <= 0) fail("{}: {} has an unknown component type {}", path_, what, a.componentType);
+    if (size <= 0 || a.componentType == TINYGLTF_COMPONENT_TYPE_DOUBLE) {
+      fail("{}: {} has a component type {} glTF 2.0 does not allow", path_, what, a.componentType);
+    }
+    // An accessor without a buffer view is all zeros of any declared count:
+    // bounded here, before allocating (the others are bounded by their bytes).
+    if (a.count > kMaxElements) fail("{}: {} declares {} elements, more than posetalk reads ({})", path_, what, a.count, kMaxElements);
+    const unsigned char* base = nullptr;
+    size_t stride = 0;
+    if (a.bufferView >= 0) std::tie(base, stride) = range(a.bufferView, a.byteOffset, a.count, size_t(size) * size_t(n), what, false);
     std::vector<float> out(a.count * size_t(n), 0.0f);
-    if (a.bufferView >= 0) {
-      const auto [base, stride] = range(a.bufferView, a.byteOffset, a.count, size_t(size) * size_t(n), what);
+    if (base) {
       for (size_t e = 0; e < a.count; ++e) {
         for (int c = 0; c < n; ++c) out[e * size_t(n) + size_t(c)] = component(base + e * stride + size_t(c * size), a.componentType, a.normalized);
       }
@@ -124,10 +168,13 @@ class Reader {
     if (a.sparse.isSparse) {
       const int isize = tinygltf::GetComponentSizeInBytes(uint32_t(a.sparse.indices.componentType));
       if (isize <= 0) fail("{}: {} has sparse indices of an unknown type", path_, what);
+      if (a.sparse.count < 0 || size_t(a.sparse.count) > a.count || a.sparse.indices.byteOffset < 0 || a.sparse.values.byteOffset < 0) {
+        fail("{}: {}: a sparse part with a negative offset or more substitutes than elements", path_, what);
+      }
       const size_t count = size_t(a.sparse.count);
-      const auto [ib, istride] = range(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset), count, size_t(isize), what);
-      const auto [vb, vstride] = range(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset), count, size_t(size) * size_t(n), what);
-      (void)istride, (void)vstride;
+      // Sparse indices and values are tightly packed (glTF 2.0 3.6.2.3): a buffer view's stride does not apply.
+      const auto ib = range(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset), count, size_t(isize), what, true).first;
+      const auto vb = range(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset), count, size_t(size) * size_t(n), what, true).first;
       for (size_t s = 0; s < count; ++s) {
         const auto e = size_t(component(ib + s * size_t(isize), a.sparse.indices.componentType, false));
         if (e >= a.count) fail("{}: {}: a sparse index {} past its {} elements", path_, what, e, a.count);
@@ -145,19 +192,54 @@ class Reader {
   size_t count(int index) const { return index >= 0 && size_t(index) < m_.accessors.size() ? m_.accessors[size_t(index)].count : 0; }
 
  private:
-  std::pair<const unsigned char*, size_t> range(int view, size_t offset, size_t count, size_t element, const std::string& what) const {
+  // The bytes of `count` elements of `element` bytes at `offset` in buffer
+  // view `view`, every step checked without overflowing (a damaged or hostile
+  // file can declare any count, offset or stride).
+  std::pair<const unsigned char*, size_t> range(int view, size_t offset, size_t count, size_t element,
+                                                const std::string& what, bool packed) const {
     if (view < 0 || size_t(view) >= m_.bufferViews.size()) fail("{}: {} names buffer view {}, which is not in the file", path_, what, view);
     const tinygltf::BufferView& v = m_.bufferViews[size_t(view)];
     if (v.buffer < 0 || size_t(v.buffer) >= m_.buffers.size()) fail("{}: {}: its buffer view names no buffer", path_, what);
-    const size_t stride = v.byteStride ? v.byteStride : element;
+    const size_t stride = packed || v.byteStride == 0 ? element : v.byteStride;
     const std::vector<unsigned char>& data = m_.buffers[size_t(v.buffer)].data;
-    const uint64_t end = count == 0 ? 0 : uint64_t(offset) + uint64_t(count - 1) * stride + element;
-    if (v.byteOffset + v.byteLength > data.size() || end > v.byteLength) {
-      fail("{}: {} runs past the end of its buffer (the file is truncated or damaged)", path_, what);
+    auto past = [&] { fail("{}: {} runs past the end of its buffer (the file is truncated or damaged)", path_, what); };
+    if (v.byteOffset > data.size() || v.byteLength > data.size() - v.byteOffset) past();
+    if (count > 0) {
+      if (element == 0 || stride < element || offset > v.byteLength || element > v.byteLength - offset) past();
+      if (count - 1 > (v.byteLength - offset - element) / stride) past();
     }
     return {data.data() + v.byteOffset + offset, stride};
   }
 
+  // Accessor `index` as vertex indices, exactly (as floats, indices above
+  // 2^24 would round): unsigned bytes, shorts or ints only (glTF 2.0 3.7.2.1).
+ public:
+  std::vector<uint32_t> indices(int index, const std::string& what) const {
+    if (index < 0 || size_t(index) >= m_.accessors.size()) fail("{}: {} names accessor {}, which is not in the file", path_, what, index);
+    const tinygltf::Accessor& a = m_.accessors[size_t(index)];
+    const int type = a.componentType;
+    if (a.type != TINYGLTF_TYPE_SCALAR || (type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+                                          type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)) {
+      fail("{}: {} are not unsigned integer scalars", path_, what);
+    }
+    if (a.bufferView < 0 || a.sparse.isSparse) fail("{}: {} have no buffer view of their own or are sparse; glTF 2.0 wants one", path_, what);
+    const auto size = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(type)));
+    const auto [base, stride] = range(a.bufferView, a.byteOffset, a.count, size, what, false);
+    std::vector<uint32_t> out(a.count);
+    for (size_t e = 0; e < a.count; ++e) {
+      const unsigned char* p = base + e * stride;
+      if (size == 1) out[e] = *p;
+      else if (size == 2) { uint16_t v; std::memcpy(&v, p, 2); out[e] = v; }
+      else std::memcpy(&out[e], p, 4);
+    }
+    return out;
+  }
+  // The accessor's components per element, 0 for no such accessor.
+  int components(int index) const {
+    return index >= 0 && size_t(index) < m_.accessors.size() ? tinygltf::GetNumComponentsInType(uint32_t(m_.accessors[size_t(index)].type)) : 0;
+  }
+
+ private:
   std::string path_;
   const tinygltf::Model& m_;
 };
@@ -343,14 +425,20 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
   }
   std::vector<Eigen::Matrix4d> world(m.nodes.size());
   std::vector<bool> known(m.nodes.size(), false);
-  std::function<const Eigen::Matrix4d&(int, size_t)> worldOf = [&](int n, size_t depth) -> const Eigen::Matrix4d& {
-    if (depth > m.nodes.size()) fail("{}: its node hierarchy has a cycle", path);
-    if (!known[size_t(n)]) {
-      const Eigen::Matrix4d local = localMatrix(m.nodes[size_t(n)]);
-      world[size_t(n)] = parent[size_t(n)] < 0 ? local : Eigen::Matrix4d(worldOf(parent[size_t(n)], depth + 1) * local);
-      known[size_t(n)] = true;
+  // Iterative, parents first: a chain of many nodes must not exhaust the stack.
+  auto worldOf = [&](int node, size_t) -> const Eigen::Matrix4d& {
+    std::vector<int> chain;
+    for (int n = node; n >= 0 && !known[size_t(n)]; n = parent[size_t(n)]) {
+      if (chain.size() > m.nodes.size()) fail("{}: its node hierarchy has a cycle", path);
+      chain.push_back(n);
     }
-    return world[size_t(n)];
+    for (auto n = chain.rbegin(); n != chain.rend(); ++n) {
+      const Eigen::Matrix4d local = localMatrix(m.nodes[size_t(*n)]);
+      const int up = parent[size_t(*n)];
+      world[size_t(*n)] = up < 0 ? local : Eigen::Matrix4d(world[size_t(up)] * local);
+      known[size_t(*n)] = true;
+    }
+    return world[size_t(node)];
   };
   std::vector<int> roots;
   if (!m.scenes.empty()) {
@@ -443,7 +531,14 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
     if (!mesh.weights.empty() && mesh.weights.size() != targets) {
       fail("{}: {}: {} default weights for {} morph targets", path, meshName, mesh.weights.size(), targets);
     }
-    for (double w : mesh.weights) {
+    // The default weights (the node's, else the mesh's) are the face a viewer
+    // shows at rest: they are baked into the rest shape, from which the modes
+    // then move.
+    const std::vector<double>& defaults = !m.nodes[size_t(inst.node)].weights.empty() ? m.nodes[size_t(inst.node)].weights : mesh.weights;
+    if (!defaults.empty() && defaults.size() != targets) {
+      fail("{}: {}: node {} has {} default weights for {} morph targets", path, meshName, inst.node, defaults.size(), targets);
+    }
+    for (double w : defaults) {
       if (!std::isfinite(w)) fail("{}: {}: a default weight is not a finite number", path, meshName);
     }
     if (targets > 0 && names.size() != targets) {
@@ -542,6 +637,9 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
         for (size_t v = 0; v < nv; ++v) {
           if (d[3 * v] == 0 && d[3 * v + 1] == 0 && d[3 * v + 2] == 0) continue;
           const Eigen::Vector3d moved = kMillimetresPerMetre * (at(v).topLeftCorner<3, 3>() * Eigen::Vector3d(d[3 * v], d[3 * v + 1], d[3 * v + 2]));
+          if (!defaults.empty() && defaults[k] != 0) {
+            for (int c = 0; c < 3; ++c) positions[3 * (first + v) + size_t(c)] += defaults[k] * moved[c];
+          }
           for (const auto& [mode, w] : drives[k]) {
             auto [it, added] = deltas[size_t(mode)].emplace(first + v, Eigen::Vector3d::Zero());
             it->second += double(w) * moved;
@@ -588,8 +686,7 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
       }
       std::vector<float> rgb;
       if (const auto c = prim.attributes.find("COLOR_0"); c != prim.attributes.end()) {
-        const tinygltf::Accessor& a = m.accessors.at(size_t(c->second));
-        const int n = tinygltf::GetNumComponentsInType(uint32_t(a.type));
+        const int n = read.components(c->second);
         const std::vector<float> raw = read.floats(c->second, n == 4 ? 4 : 3, where + " COLOR_0");
         for (size_t v = 0; v < nv && raw.size() == nv * size_t(n); ++v) rgb.insert(rgb.end(), &raw[v * size_t(n)], &raw[v * size_t(n)] + 3);
       }
@@ -603,10 +700,9 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
       // transform (negative determinant) turns them, so they are turned back.
       std::vector<uint32_t> index;
       if (prim.indices >= 0) {
-        const std::vector<float> ids = read.floats(prim.indices, 1, where + " indices");
-        for (float i : ids) {
-          if (i < 0 || size_t(i) >= nv) fail("{}: {}: an index {} past its {} vertices", path, where, i, nv);
-          index.push_back(uint32_t(i));
+        for (uint32_t i : read.indices(prim.indices, where + " indices")) {
+          if (size_t(i) >= nv) fail("{}: {}: an index {} past its {} vertices", path, where, i, nv);
+          index.push_back(i);
         }
       } else {
         for (size_t v = 0; v < nv; ++v) index.push_back(uint32_t(v));
