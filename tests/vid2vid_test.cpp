@@ -1,16 +1,24 @@
 // vid2vid/: image metrics, the generator's training (determinism, resuming,
 // learning a mapping), model files and TorchScript modules, and the CLI:
 // dataset render-video -> train vid2vid -> eval vid2vid -> synth --vid2vid.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <OpenImageIO/imageio.h>
 #include <torch/script.h>
+#include <torch/serialize.h>
 
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -412,6 +420,177 @@ TEST(Vid2VidCli, SameBytesForAnyThreadCount) {
   ASSERT_EQ(test::posetalk(synth + " --threads 1 -o " + quote(dir / "one.mp4")).exitCode, 0);
   ASSERT_EQ(test::posetalk(synth + " --threads 2 -o " + quote(dir / "two.mp4")).exitCode, 0);
   EXPECT_EQ(test::readFile(dir / "one.mp4"), test::readFile(dir / "two.mp4"));
+}
+
+// Every tensor of a model file's weights (the archive after the magic and
+// config lines), by its dotted name.
+std::map<std::string, torch::Tensor> modelWeights(const std::string& path) {
+  const std::string bytes = test::readFile(path);
+  std::istringstream in(bytes.substr(bytes.find('\n', bytes.find('\n') + 1) + 1));
+  torch::serialize::InputArchive archive;
+  archive.load_from(in);
+  std::map<std::string, torch::Tensor> out;
+  using Archive = torch::serialize::InputArchive;
+  std::function<void(Archive&, const std::string&)> walk = [&](Archive& a, const std::string& prefix) {
+    for (const std::string& key : a.keys()) {
+      torch::Tensor t;
+      Archive sub;
+      if (a.try_read(key, t)) {
+        out[prefix + key] = t;
+      } else if (a.try_read(key, sub)) {
+        walk(sub, prefix + key + ".");
+      }
+    }
+  };
+  walk(archive, "");
+  return out;
+}
+
+// A TCP port nobody listens on now (the kernel's pick), for rank 0's store.
+int freePort() {
+  const int s = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t n = sizeof a;
+  const bool ok = bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+                  getsockname(s, reinterpret_cast<sockaddr*>(&a), &n) == 0;
+  close(s);
+  return ok ? ntohs(a.sin_port) : 20000 + int(getpid() % 20000);
+}
+
+// Data-parallel training (issue 18 item 4): two processes, each part of
+// every batch, give the one-process model (temporal and per-frame); a
+// two-process run killed after its checkpoint resumes to the bytes of an
+// uninterrupted one.
+TEST(Vid2VidCli, TwoProcessesTrainTheOneProcessModelAndResume) {
+  test::ScratchDir dir;
+  const std::string ds = dir / "ds", small = " -D camera.width=32 -D camera.height=32 -D samples=1";
+  ASSERT_EQ(test::posetalk("dataset synth -o " + quote(ds) + " --speakers 1 --minutes 0.3 --clip-seconds 6 -q").exitCode, 0);
+  const auto render = test::posetalk("dataset render-video --data " + quote(ds) + " --speaker ada --scene " +
+                                     quote(std::string(POSETALK_SOURCE_DIR) + "/scenes/vid2vid-target.json") + small + " -q");
+  ASSERT_EQ(render.exitCode, 0) << render.err;
+  const std::string common = " train vid2vid --data " + quote(ds) + " --speaker ada" + small +
+                             " --frames 16 --width 4 --downsampling 1 --blocks 1 --threads 1 --seed 3";
+  // Both ranks in the background; the exit status of each.
+  auto twoProcesses = [&](const std::string& args, const std::string& model, std::vector<int>* statuses = nullptr,
+                          const std::function<void(test::Background&, test::Background&)>& meanwhile = {}) {
+    const std::string base = quote(POSETALK_BIN) + common + args + " -o " + quote(model) +
+                             " --world-size 2 --master-port " + std::to_string(freePort()) + " --rank ";
+    test::Background one(base + "1 2> " + quote(model + ".err1")), zero(base + "0 2> " + quote(model + ".err0"));
+    if (meanwhile) meanwhile(zero, one);
+    const int a = zero.wait(), b = one.wait();
+    if (statuses) *statuses = {a, b};
+    return WIFEXITED(a) && WEXITSTATUS(a) == 0 && WIFEXITED(b) && WEXITSTATUS(b) == 0;
+  };
+  // 2 iterations of 3 frame pairs (2 + 1 in two processes). A GAN's training
+  // amplifies rounding: after 5 temporal iterations the models of 1 and 2
+  // processes were 1.1e-4 apart at worst, exactly as far as 1 process's on
+  // 1 and on 2 threads, so the models are compared after a short run, and
+  // on the median difference besides the worst (measured: 5e-8 and 3e-5; a
+  // share's losses left unweighted, or the generator's gradients not
+  // summed, gave 4e-6 to 1e-5 and 8e-4).
+  auto losses = [](const std::string& err) {  // the last report's G, D and L1
+    std::array<double, 3> v{-1, -1, -1};
+    const size_t at = err.rfind(": G ");
+    if (at != std::string::npos) std::sscanf(err.c_str() + at, ": G %lf D %lf L1 %lf", &v[0], &v[1], &v[2]);
+    return v;
+  };
+  for (const std::string variant : {"temporal", "per-frame"}) {
+    const std::string args =
+        " --iterations 2 --batch 3 --samples-every 1" + std::string(variant == "per-frame" ? " --per-frame" : "");
+    const std::string one = dir / (variant + "-one.v2v"), two = dir / (variant + "-two.v2v");
+    const auto single = test::run(quote(POSETALK_BIN) + common + args + " -o " + quote(one));
+    ASSERT_EQ(single.exitCode, 0) << single.err;
+    ASSERT_TRUE(twoProcesses(args, two)) << test::readFile(two + ".err0") << test::readFile(two + ".err1");
+    const auto a = modelWeights(one), b = modelWeights(two);
+    ASSERT_EQ(a.size(), b.size());
+    // A convolution's bias ahead of an instance normalization does nothing
+    // and its gradient is rounding noise, which Adam scales up to steps of
+    // the learning rate: those biases wander apart between any two runs (as
+    // between thread counts). In the generator, every bias but the last layer's.
+    int last = 0;
+    for (const auto& [name, t] : a) last = std::max(last, std::stoi(name.substr(name.find('.') + 1)));
+    std::vector<torch::Tensor> differences;
+    for (const auto& [name, t] : a) {
+      ASSERT_TRUE(b.count(name)) << name;
+      const bool normalized = name.size() > 5 && name.substr(name.size() - 5) == ".bias" &&
+                              std::stoi(name.substr(name.find('.') + 1)) != last;
+      if (!normalized) differences.push_back((t - b.at(name)).abs().flatten());
+    }
+    const torch::Tensor d = torch::cat(differences);
+    const double worst = d.max().item<double>(), median = d.median().item<double>();
+    std::printf("%s: 2 processes vs 1, weights apart by %.3g at worst, %.3g in the median\n", variant.c_str(), worst,
+                median);
+    EXPECT_LT(median, 1e-6) << variant;
+    EXPECT_LT(worst, 3e-4) << variant;
+    // The leader reports the whole batch's losses, as one process does.
+    const std::string err0 = test::readFile(two + ".err0");
+    const auto l1 = losses(single.err), l2 = losses(err0);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(l2[k], l1[k], 1e-3 * l1[k] + 1e-4) << variant << "\n" << single.err << err0;
+    EXPECT_NE(err0.find("data parallel: 2 processes, 2 iterations"), std::string::npos) << err0;
+    EXPECT_EQ(test::readFile(two + ".err1"), "") << "rank 1 reports nothing";
+    // The sample strip is the batch's first row, rank 0's (the first
+    // iteration's, when the weights are still the same to 1e-8).
+    auto strip = [](const std::string& path) {
+      std::vector<uint8_t> rgb;
+      auto in = OIIO::ImageInput::open(path);
+      EXPECT_TRUE(in) << path;
+      if (!in) return rgb;
+      rgb.resize(size_t(in->spec().width) * size_t(in->spec().height) * size_t(in->spec().nchannels));
+      in->read_image(0, 0, 0, in->spec().nchannels, OIIO::TypeDesc::UINT8, rgb.data());
+      return rgb;
+    };
+    const auto s1 = strip(one + ".samples/iter_0000001.png"), s2 = strip(two + ".samples/iter_0000001.png");
+    ASSERT_EQ(s1.size(), s2.size());
+    int apart = 0;
+    for (size_t k = 0; k < s1.size(); ++k) apart = std::max(apart, std::abs(int(s1[k]) - int(s2[k])));
+    EXPECT_LE(apart, 1) << "8-bit levels";
+    EXPECT_FALSE(fs::exists(two + ".ckpt"));
+  }
+
+  // Both ranks killed after the checkpoint at iteration 50 and started
+  // again: rank 0 reports the resumption, and both take up the same iteration.
+  const std::string args = " --iterations 80 --batch 2 --samples-every 0";
+  ASSERT_TRUE(twoProcesses(args, dir / "whole.v2v"));
+  const std::string killed = dir / "killed.v2v";
+  std::vector<int> statuses;
+  twoProcesses(args, killed, &statuses, [&](test::Background& zero, test::Background& one) {
+    ASSERT_TRUE(test::waitUntil([&] { return fs::exists(killed + ".ckpt") || !zero.running(); }, 60));
+    zero.kill(SIGKILL), one.kill(SIGKILL);
+  });
+  ASSERT_TRUE(WIFSIGNALED(statuses[0])) << "the run ended before it could be killed";
+  ASSERT_TRUE(fs::exists(killed + ".ckpt"));
+  ASSERT_FALSE(fs::exists(killed));
+  {  // A rank that finds no checkpoint where rank 0 found one: both stop, naming it, rather than hang.
+    const std::string base = quote(POSETALK_BIN) + common + args + " --world-size 2 --master-port " +
+                             std::to_string(freePort()) + " --rank ";
+    const std::string elsewhere = dir / "elsewhere.v2v";
+    test::Background one(base + "1 -o " + quote(elsewhere) + " 2> " + quote(elsewhere + ".err")),
+        zero(base + "0 -o " + quote(killed) + " -q 2> " + quote(killed + ".err0"));
+    const int a = zero.wait(), b = one.wait();
+    EXPECT_TRUE(WIFEXITED(a) && WEXITSTATUS(a) == 1) << a;
+    EXPECT_TRUE(WIFEXITED(b) && WEXITSTATUS(b) == 1) << b;
+    const std::string err = test::readFile(elsewhere + ".err");
+    EXPECT_NE(err.find("elsewhere.v2v.ckpt: the 2 processes found different checkpoints"), std::string::npos) << err;
+    EXPECT_TRUE(fs::exists(killed + ".ckpt"));
+  }
+  ASSERT_TRUE(twoProcesses(args, killed)) << test::readFile(killed + ".err0") << test::readFile(killed + ".err1");
+  EXPECT_NE(test::readFile(killed + ".err0").find("resuming at iteration 50"), std::string::npos)
+      << test::readFile(killed + ".err0");
+  EXPECT_TRUE(test::readFile(killed) == test::readFile(dir / "whole.v2v")) << "the resumed model differs";
+  EXPECT_FALSE(fs::exists(killed + ".ckpt"));
+
+  // A batch the processes cannot share is a usage error naming both
+  // options, before any frame is rendered or any process waited for.
+  const auto bad =
+      test::posetalk(common + " --iterations 2 --batch 1 --world-size 2 --rank 0 -o " + quote(dir / "x.v2v"));
+  EXPECT_EQ(bad.exitCode, 2) << bad.err;
+  EXPECT_NE(bad.err.find("--batch 1"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("--world-size 2"), std::string::npos) << bad.err;
+  Vid2VidTrainOptions o = toyOptions(dir / "y.v2v", 2);
+  o.batch = 1, o.parallel.world = 2;
+  EXPECT_THROW(trainVid2Vid(o, toyData(1, 3), {}), Error);
 }
 
 }  // namespace

@@ -3,4 +3,4 @@
 # evaluation (image_metrics.cpp, no torch).
 find_package(Torch REQUIRED)
 add_library(posetalk_vid2vid vid2vid.cpp image_metrics.cpp)
-target_link_libraries(posetalk_vid2vid PUBLIC posetalk_core PRIVATE ${TORCH_LIBRARIES} posetalk_warnings)
+target_link_libraries(posetalk_vid2vid PUBLIC posetalk_core posetalk_data_parallel PRIVATE ${TORCH_LIBRARIES} posetalk_warnings)

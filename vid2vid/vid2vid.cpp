@@ -162,6 +162,56 @@ void checkConfig(const Vid2VidConfig& c) {
 
 // --- training ------------------------------------------------------------------
 
+namespace {
+
+// One iteration's rows: per frame of the rollout, [rows, 3, H, W] renderings
+// and real frames and [rows, 1, H, W] L1 weights (1, more in the mouth's box).
+struct Vid2VidBatch {
+  std::vector<torch::Tensor> render, real, weight;
+  torch::Tensor weightMean;  // over the whole batch, every process's rows
+};
+
+// The batch of iteration `it` comes from (seed, iteration) only: a resumed
+// run sees what an uninterrupted one would, and every process draws the
+// whole batch's samples alike but makes images of its rows [first, end)
+// only. The weights, cheap, are made for every row: the L1 term divides by
+// the whole batch's mean weight, computed as one process computes it (so
+// one process's bytes stay what they were before there were several).
+Vid2VidBatch drawBatch(const Vid2VidTrainOptions& o, const Vid2VidData& data,
+                       const std::vector<std::pair<size_t, size_t>>& samples, size_t span, int it, size_t first,
+                       size_t end) {
+  const int w = data.width, h = data.height;
+  Random random(o.seed, "vid2vid iteration " + std::to_string(it));
+  std::vector<std::vector<torch::Tensor>> rs(span), ys(span), ws(span);  // [frame][row]
+  const size_t bytes = size_t(w) * size_t(h) * 3;
+  for (size_t b = 0; b < size_t(o.batch); ++b) {
+    const auto [run, t] = samples[random.below(samples.size())];
+    const Vid2VidRun& seq = data.runs[run];
+    for (size_t j = 0; j < span; ++j) {
+      const size_t k = t + 1 - span + j;
+      torch::Tensor weight = torch::ones({1, h, w});
+      const auto& m = seq.mouth[k];
+      if (m[2] > m[0] && m[3] > m[1]) weight.slice(1, m[1], m[3]).slice(2, m[0], m[2]).fill_(1.0 + o.mouthWeight);
+      ws[j].push_back(weight);
+      if (b < first || b >= end) continue;
+      rs[j].push_back(toTensor(&seq.renders[k * bytes], w, h));
+      ys[j].push_back(toTensor(&seq.targets[k * bytes], w, h));
+    }
+  }
+  Vid2VidBatch batch;
+  std::vector<torch::Tensor> all(span);
+  for (size_t j = 0; j < span; ++j) {
+    batch.render.push_back(torch::stack(rs[j]));
+    batch.real.push_back(torch::stack(ys[j]));
+    all[j] = torch::stack(ws[j]);
+    batch.weight.push_back(all[j].slice(0, int64_t(first), int64_t(end)));
+  }
+  batch.weightMean = torch::cat(all).mean();
+  return batch;
+}
+
+}  // namespace
+
 void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
                   const std::function<void(const Vid2VidProgress&)>& progress,
                   const std::function<void(int, const std::vector<uint8_t>&, int, int)>& sample, int sampleEvery) {
@@ -170,6 +220,11 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
   if (w % multiple || h % multiple) {
     fail("vid2vid: frames of {}x{} cannot go through {} downsamplings: the size must be a multiple of {}", w, h,
          o.config.downsampling, multiple);
+  }
+  // Checked before meeting the others, so that every process stops at once.
+  if (o.batch < o.parallel.world) {
+    failUsage("vid2vid: a batch of {} frame pairs cannot be shared by {} processes: each needs at least one", o.batch,
+              o.parallel.world);
   }
   // A sample is `span` consecutive frames ending at t. The temporal generator
   // rolls out three: the first as a sequence's first frame, the next two
@@ -186,6 +241,10 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
   torch::manual_seed(o.seed);
   Generator g(o.config);
   MultiscaleDiscriminator dImage(6, 16, o.discriminatorScales), dTemporal(12, 16, 1);
+  // Data parallel: every process starts from rank 0's weights and takes its
+  // share of each batch; the gradients are summed before every step.
+  DataParallel parallel(o.parallel);
+  parallel.broadcastParameters(*g), parallel.broadcastParameters(*dImage), parallel.broadcastParameters(*dTemporal);
   const auto adam = torch::optim::AdamOptions(o.learningRate).betas({0.5, 0.999});
   torch::optim::Adam optG(g->parameters(), adam), optDImage(dImage->parameters(), adam),
       optDTemporal(dTemporal->parameters(), adam);
@@ -195,29 +254,30 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
   const std::string ckptPath = o.output + ".ckpt";
   Vid2VidProgress p;
   p.iterations = o.iterations;
+  p.world = parallel.world();
   p.resumed = ckpt.load(ckptPath);
+  if (parallel.world() > 1) {
+    // Every process resumes from rank 0's checkpoint: one that found another
+    // (or none) would step out of time with the others and hang them.
+    double at[2] = {double(ckpt.epoch), double(ckpt.epoch) * double(ckpt.epoch)};
+    parallel.sum(at, 2);
+    if (at[0] * at[0] != at[1] * double(parallel.world())) {
+      fail("{}: the {} processes found different checkpoints (this one would start at iteration {}): every "
+           "process must see rank 0's",
+           ckptPath, parallel.world(), ckpt.epoch);
+    }
+  }
   g->train(), dImage->train(), dTemporal->train();
+  const auto [first, end] = parallel.share(size_t(o.batch));
+  // Each mean-type loss, over this process's rows, weighted by its share:
+  // the summed gradients are the whole batch's.
+  const double share = double(end - first) / double(o.batch);
 
   for (int it = ckpt.epoch; it < o.iterations; ++it) {
-    // The batch comes from (seed, iteration) only: a resumed run sees what an uninterrupted one would.
-    Random random(o.seed, "vid2vid iteration " + std::to_string(it));
-    std::vector<std::vector<torch::Tensor>> rs(span), ys(span), ws(span);  // [frame][batch]
-    const size_t bytes = size_t(w) * size_t(h) * 3;
-    for (int b = 0; b < o.batch; ++b) {
-      const auto [run, t] = samples[random.below(samples.size())];
-      const Vid2VidRun& seq = data.runs[run];
-      for (size_t j = 0; j < span; ++j) {
-        const size_t k = t + 1 - span + j;
-        rs[j].push_back(toTensor(&seq.renders[k * bytes], w, h));
-        ys[j].push_back(toTensor(&seq.targets[k * bytes], w, h));
-        torch::Tensor weight = torch::ones({1, h, w});
-        const auto& m = seq.mouth[k];
-        if (m[2] > m[0] && m[3] > m[1]) weight.slice(1, m[1], m[3]).slice(2, m[0], m[2]).fill_(1.0 + o.mouthWeight);
-        ws[j].push_back(weight);
-      }
-    }
-    std::vector<torch::Tensor> render(span), real(span), weight(span), fake(span);
-    for (size_t j = 0; j < span; ++j) render[j] = torch::stack(rs[j]), real[j] = torch::stack(ys[j]), weight[j] = torch::stack(ws[j]);
+    const Vid2VidBatch batch = drawBatch(o, data, samples, span, it, first, end);
+    const std::vector<torch::Tensor>& render = batch.render;
+    const std::vector<torch::Tensor>& real = batch.real;
+    std::vector<torch::Tensor> fake(span);
     for (size_t j = 0; j < span; ++j) {
       if (!temporal) {
         fake[j] = g->forward(render[j]);
@@ -230,7 +290,7 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
     }
     // Every frame is a pair for the image discriminators; consecutive frames for the temporal one.
     const torch::Tensor renders = torch::cat(render), reals = torch::cat(real), fakes = torch::cat(fake),
-                        weights = torch::cat(weight);
+                        weights = torch::cat(batch.weight);
     torch::Tensor realSeq, fakeSeq;  // the temporal discriminator's inputs (the temporal model only)
     if (temporal) {
       std::vector<torch::Tensor> realSeqs, fakeSeqs;
@@ -250,8 +310,10 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
       lsgan(dTemporal->forward(realSeq), 1.0f, lossD);
       lsgan(dTemporal->forward(fakeSeq.detach()), 0.0f, lossD);
     }
-    lossD = lossD * 0.5;
+    lossD = lossD * (0.5 * share);
     lossD.backward();
+    parallel.sumGradients(*dImage);
+    if (temporal) parallel.sumGradients(*dTemporal);  // the per-frame model leaves it without gradients
     optDImage.step(), optDTemporal.step();
 
     // Generator: fool them, match their features, stay close to the frame
@@ -280,14 +342,21 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
       }
       lossG = lossG + o.temporalL1 * change;
     }
-    const torch::Tensor l1 = ((fakes - reals).abs() * weights).mean() / weights.mean();
-    lossG = lossG + o.featureMatching * fm + o.l1 * l1;
+    // The weighted mean over the whole batch, sum(|d| w) / sum(w): this
+    // process's rows' part of it.
+    const torch::Tensor l1 = ((fakes - reals).abs() * weights).mean() * share / batch.weightMean;
+    lossG = share * (lossG + o.featureMatching * fm) + o.l1 * l1;
     lossG.backward();
+    parallel.sumGradients(*g);
     optG.step();
 
     p.iteration = it + 1;
-    p.generatorLoss = lossG.item<double>(), p.discriminatorLoss = lossD.item<double>(), p.l1 = l1.item<double>();
-    if (sample && sampleEvery > 0 && p.iteration % sampleEvery == 0) {
+    double losses[3] = {lossG.item<double>(), lossD.item<double>(), l1.item<double>()};
+    parallel.sum(losses, 3);  // the whole batch's
+    p.generatorLoss = losses[0], p.discriminatorLoss = losses[1], p.l1 = losses[2];
+    p.communicationSeconds = parallel.communicationSeconds();
+    // The strip shows the batch's first row, rank 0's.
+    if (parallel.leader() && sample && sampleEvery > 0 && p.iteration % sampleEvery == 0) {
       std::vector<uint8_t> a, b, c, strip(size_t(w) * 3 * size_t(h) * 3);
       toRgb8(render.back()[0], a), toRgb8(fake.back()[0], b), toRgb8(real.back()[0], c);
       for (int y = 0; y < h; ++y) {
@@ -300,7 +369,7 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
     }
     if (p.iteration % o.checkpointEvery == 0 && p.iteration < o.iterations) {
       ckpt.epoch = p.iteration;
-      ckpt.save(ckptPath);
+      if (parallel.leader()) ckpt.save(ckptPath);
     }
     if (progress) progress(p);
   }
@@ -309,6 +378,7 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
             {"trained", {{"width", w}, {"height", h}, {"iterations", o.iterations}, {"speaker", o.speaker},
                          {"dataset", o.dataset}}},
             {"created_by", "posetalk " POSETALK_VERSION}};
+  if (!parallel.leader()) return;  // rank 0 writes the model
   torchutil::writeModelFile(o.output, kMagic, j, *g);
   std::error_code ec;
   std::filesystem::remove(ckptPath, ec);

@@ -28,6 +28,8 @@
 #include <string>
 #include <vector>
 
+#include "src/motion/data_parallel.h"
+
 namespace posetalk {
 
 struct Vid2VidConfig {
@@ -64,17 +66,24 @@ struct Vid2VidTrainOptions {
   int threads = 0;
   uint64_t seed = 0;
   std::string speaker, dataset;  // recorded in the model file
+  // Several processes, each a share of every batch (data_parallel.h): the
+  // batch must have a frame pair for each.
+  DataParallelConfig parallel;
 };
 
 struct Vid2VidProgress {
   int iteration = 0, iterations = 0;
-  double generatorLoss = 0, discriminatorLoss = 0, l1 = 0;
+  double generatorLoss = 0, discriminatorLoss = 0, l1 = 0;  // the whole batch's, in every process
   bool resumed = false;
+  int world = 1;                    // processes training together
+  double communicationSeconds = 0;  // so far, summing gradients and losses (waiting included)
 };
 
 // Trains on `data` (every run must have at least 2 frames). `sample(i, rgb,
 // w, h)` gets a strip (rendering | generated | target) every `sampleEvery`
-// iterations when set.
+// iterations when set. With `options.parallel.world` > 1, every process
+// calls this with the same options and data; rank 0 alone writes the
+// checkpoints, the model and the samples.
 void trainVid2Vid(const Vid2VidTrainOptions& options, const Vid2VidData& data,
                   const std::function<void(const Vid2VidProgress&)>& progress,
                   const std::function<void(int, const std::vector<uint8_t>&, int, int)>& sample = {},

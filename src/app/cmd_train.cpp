@@ -132,13 +132,14 @@ void addVid2Vid(CLI::App& train) {
       "--scene) at the video's size. pix2pixHD's global generator with temporal smoothing,\n"
       "multi-scale PatchGANs, feature matching and an L1 term weighted up at the mouth. Progress\n"
       "with losses and ETA; a checkpoint every 50 iterations (a killed run resumes); sample strips\n"
-      "(rendering | generated | video) in OUTPUT.samples/.");
+      "(rendering | generated | video) in OUTPUT.samples/. --world-size N trains across N\n"
+      "processes, each a share of every batch (--batch at least N), as train posegan.");
   cmd->add_option("--data", o->frames.dataset, "The dataset folder")->required();
   cmd->add_option("--speaker", o->frames.speaker, "Whose video")->required();
   cmd->add_option("-o,--output", o->train.output, "The model file to write")->required();
   addSceneOptions(*cmd, o->frames.conditioning);
   cmd->add_option("--iterations", o->train.iterations, "Training iterations")->check(CLI::Range(1, 10000000))->capture_default_str();
-  cmd->add_option("--batch", o->train.batch, "Frame pairs per iteration")->check(CLI::Range(1, 256))->capture_default_str();
+  cmd->add_option("--batch", o->train.batch, "Frame pairs per iteration (over all the processes)")->check(CLI::Range(1, 256))->capture_default_str();
   cmd->add_option("--lr", o->train.learningRate, "Adam's learning rate")->check(CLI::Range(1e-7, 1.0))->capture_default_str();
   cmd->add_option("--frames", o->frames.maxFrames, "Training frames, spread over the clips (runs of 8)")
       ->check(CLI::Range(2, 1000000))
@@ -153,30 +154,43 @@ void addVid2Vid(CLI::App& train) {
   cmd->add_option("--samples-every", o->sampleEvery, "Write a sample strip every N iterations (0: never)")
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
-  cmd->callback([o] {
+  auto parallel = std::make_shared<ParallelFlags>();
+  addParallelOptions(*cmd, *parallel);
+  cmd->callback([o, parallel] {
     Vid2VidTrainOptions t = o->train;
     t.config.temporal = !o->perFrame;
     t.seed = globalOptions().seed;
     t.threads = globalOptions().threads;
     t.speaker = o->frames.speaker;
     t.dataset = std::filesystem::path(o->frames.dataset).lexically_normal().filename().string();
+    t.parallel = parallelConfig(*parallel);
+    // Before the frames are rendered: every process has a share of each batch.
+    if (t.batch < t.parallel.world) {
+      failUsage("--batch {}: smaller than --world-size {}; each process needs at least one frame pair of every batch",
+                t.batch, t.parallel.world);
+    }
+    const bool leader = t.parallel.rank == 0;
     Vid2VidFrameOptions f = o->frames;
     f.conditioning = withGlobalOptions(f.conditioning);
     f.splits = {Split::Train};
     const Vid2VidData data = loadVid2VidFrames(f);
     const std::string samples = t.output + ".samples";
-    if (o->sampleEvery > 0) makeFolders(samples, "-o", t.output);
-    ProgressBar bar("train vid2vid", t.iterations, "iterations", true);
+    if (o->sampleEvery > 0 && leader) makeFolders(samples, "-o", t.output);
+    ProgressBar bar("train vid2vid", t.iterations, "iterations", leader);  // one progress bar, rank 0's
     bool first = true;
+    Vid2VidProgress last;
+    int steps = 0;
     trainVid2Vid(
         t, data,
         [&](const Vid2VidProgress& p) {
-          if (first && p.resumed && !ProgressBar::quiet()) {
+          if (first && p.resumed && leader && !ProgressBar::quiet()) {
             std::fprintf(stderr, "resuming at iteration %d from %s.ckpt\n", p.iteration - 1, t.output.c_str());
           }
           first = false;
+          last = p;
+          ++steps;
           bar.update(p.iteration);
-          if (!ProgressBar::quiet() && (p.iteration % 50 == 0 || p.iteration == p.iterations)) {
+          if (leader && !ProgressBar::quiet() && (p.iteration % 50 == 0 || p.iteration == p.iterations)) {
             std::fprintf(stderr, "\riteration %d/%d: G %.4f D %.4f L1 %.4f\n", p.iteration, p.iterations, p.generatorLoss,
                          p.discriminatorLoss, p.l1);
           }
@@ -186,7 +200,11 @@ void addVid2Vid(CLI::App& train) {
         },
         o->sampleEvery);
     bar.finish();
-    if (!ProgressBar::quiet()) {
+    if (!ProgressBar::quiet() && leader && last.world > 1 && steps > 0) {
+      std::fprintf(stderr, "data parallel: %d processes, %d iterations, %.2f ms an iteration summing gradients\n",
+                   last.world, steps, 1000 * last.communicationSeconds / double(steps));
+    }
+    if (!ProgressBar::quiet() && leader) {
       std::fprintf(stderr, "wrote %s (%dx%d frames, %zu runs)\n", t.output.c_str(), data.width, data.height, data.runs.size());
     }
   });
