@@ -395,10 +395,10 @@ TEST_F(BadInput, AnExistingOutputIsKeptOnAFailureMidRun) {
   test::CommandResult r = test::posetalk("mux --frames " + quote(many) + " --audio " + quote(longer) + " -o " +
                                          quote(outPath));
   EXPECT_EQ(r.exitCode, 1) << r.err;
-  // (libpng writes a line of its own before posetalk's.)
+  // One line, posetalk's (libpng's own line and its leak are not reached).
   const std::vector<std::string> lines = r.errLines();
-  ASSERT_FALSE(lines.empty());
-  EXPECT_NE(lines.back().find("frame.0030.png: cannot read its pixels"), std::string::npos) << r.err;
+  ASSERT_EQ(lines.size(), 1u) << r.err;
+  EXPECT_NE(lines.back().find("frame.0030.png: truncated PNG (it ends inside its IDAT chunk)"), std::string::npos) << r.err;
   EXPECT_EQ(test::readFile(outPath), "precious");
   for (const std::string& name : out.list()) EXPECT_TRUE(name == "out.mp4") << "left: " << name;
 }

@@ -10,7 +10,9 @@
 #include <exception>
 #include <mutex>
 #include <thread>
+#include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <regex>
 
 #include "src/core/error.h"
@@ -22,6 +24,37 @@ namespace {
 std::string lower(std::string s) {
   std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
   return s;
+}
+
+// A PNG's chunks, walked by their lengths to IEND without decoding: one
+// cut short is refused here in posetalk's words. Left to libpng, a
+// truncated file is a longjmp out of OpenImageIO's read callback, which
+// writes a line of libpng's own to stderr and leaks the message string it
+// had made (OpenImageIO 2.4, PNGInput::PngReadCallback; found by
+// LeakSanitizer). Files that are not PNGs are left to OpenImageIO.
+void checkPngComplete(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  unsigned char head[8];
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (!in.read(reinterpret_cast<char*>(head), 8) || !std::equal(head, head + 8, kSignature)) return;
+  std::error_code ec;
+  const uint64_t size = fs::file_size(file, ec);
+  if (ec) return;
+  uint64_t at = 8;
+  for (;;) {
+    unsigned char chunk[8];
+    if (at + 12 > size || !in.seekg(std::streamoff(at)) || !in.read(reinterpret_cast<char*>(chunk), 8)) {
+      fail("{}: truncated PNG ({} bytes, and no IEND chunk)", file, size);
+    }
+    const uint64_t length = uint64_t(chunk[0]) << 24 | uint64_t(chunk[1]) << 16 | uint64_t(chunk[2]) << 8 | chunk[3];
+    const std::string type(reinterpret_cast<const char*>(chunk + 4), 4);
+    if (!std::all_of(type.begin(), type.end(), [](unsigned char c) { return std::isalpha(c); })) {
+      fail("{}: damaged PNG (no chunk at byte {})", file, at);
+    }
+    if (at + 12 + length > size) fail("{}: truncated PNG (it ends inside its {} chunk)", file, type);
+    if (type == "IEND") return;
+    at += 12 + length;
+  }
 }
 
 // "frame2" < "frame10": runs of digits compare by value.
@@ -152,6 +185,7 @@ void FrameSequence::checkAll() const {
 
 void FrameSequence::read(size_t i, std::vector<uint8_t>& rgb) const {
   const std::string& file = paths_.at(i);
+  checkPngComplete(file);
   auto in = OIIO::ImageInput::open(file);
   if (!in) fail("{}: cannot be read as an image ({})", file, OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
