@@ -8,6 +8,7 @@
 // through posetalk's exporter and comes back the same, and bad files are
 // one line each.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <tiny_gltf.h>
 
 #include <OpenImageIO/imageio.h>
@@ -650,6 +651,69 @@ TEST(Avatar, BadFilesAreOneLineAndWriteNothing) {
   // --model straight from the bad file, in synth: the same line, no video.
   expectOneLine("synth --text Hi --width 32 --height 32 --model " + quote(dir / "cut.glb") + " -o " + quote(dir / "out/v.mp4"),
                 dir / "cut.glb", "truncated", dir / "out/v.mp4");
+}
+
+// Files that cost little to write and would cost the importer much (issue 16
+// items 2 and 5; fuzz/corpus/gltf/regression-* are more): a .gltf naming a
+// folder or a FIFO as its buffer (tinygltf's own reader took a folder on ext4
+// for 2^63 bytes, std::bad_alloc, and waited for a FIFO's writer forever),
+// zeros declared with no buffer view (a 240-byte file took 1.4 GB and 13 s),
+// one mesh shown by thousands of nodes. Each is one line within 10 s.
+TEST(Avatar, CheapFilesThatWouldCostMuchAreOneLine) {
+  ScratchDir dir;
+  fs::create_directories(dir / "out");
+  const std::string out = dir / "out/head.ptm";
+  const std::vector<unsigned char> png = solidPng(dir / "skin.png", 30, 170, 60);
+  auto expectRefused = [&](const std::string& file, const std::string& what) {
+    const test::CommandResult r = test::run(test::timeoutPrefix(10) + quote(POSETALK_BIN) + " model import --gltf " + quote(file) + " -o " + quote(out));
+    EXPECT_EQ(r.exitCode, 1) << file << " (124: timed out)\n" << r.err;
+    const std::vector<std::string> lines = r.errLines();
+    ASSERT_EQ(lines.size(), 1u) << file << "\n" << r.err;
+    EXPECT_NE(lines[0].find(file), std::string::npos) << lines[0];
+    EXPECT_NE(lines[0].find(what), std::string::npos) << lines[0] << "\nexpected to say: " << what;
+    EXPECT_FALSE(fs::exists(out));
+  };
+  // The .gltf's buffer, head.bin, replaced by a folder, then by a FIFO.
+  for (const char* kind : {"folder", "fifo"}) {
+    const fs::path d = dir / kind;
+    fs::create_directories(d);
+    fs::copy_file(dir / "skin.png", d / "skin.png");
+    AvatarWriter w(makeAvatar(arkitShapes()));
+    w.textureBeside("skin.png");
+    w.writeGltf(d / "head.gltf");
+    fs::remove(d / "head.bin");
+    if (std::string(kind) == "folder") {
+      fs::create_directories(d / "head.bin");
+      expectRefused(d / "head.gltf", "head.bin: is a folder");
+    } else {
+      ASSERT_EQ(mkfifo((d / "head.bin").c_str(), 0600), 0);
+      expectRefused(d / "head.gltf", "head.bin: is a FIFO");
+    }
+  }
+  auto write = [&](const std::string& name, const std::function<void(tinygltf::Model&)>& change) {
+    AvatarWriter w(makeAvatar(arkitShapes()));
+    w.embedTexture(png);
+    change(w.m);
+    w.writeGlb(dir / name);
+    return dir / name;
+  };
+  // 2 million vertices of zeros: more than the file's buffers have bytes.
+  const std::string zeros = write("zeros.glb", [](tinygltf::Model& m) {
+    tinygltf::Accessor& a = m.accessors[size_t(m.meshes[0].primitives[0].attributes.at("POSITION"))];
+    a.bufferView = -1, a.count = 2'000'000, a.minValues.clear(), a.maxValues.clear();
+  });
+  expectRefused(zeros, "declares 2000000 elements and no buffer view");
+  // The head's 551 vertices and 7 targets shown by 8,000 nodes (root and
+  // head as before, the rest beside them): 92 million values of modes from
+  // a few hundred kB.
+  const std::string crowd = write("crowd.glb", [](tinygltf::Model& m) {
+    tinygltf::Node n;
+    n.mesh = 0;
+    m.nodes.resize(8000, n);
+    m.scenes[0].nodes = {0};
+    for (int i = 2; i < 8000; ++i) m.scenes[0].nodes.push_back(i);
+  });
+  expectRefused(crowd, "its morph targets move more than 67108864 values");
 }
 
 }  // namespace

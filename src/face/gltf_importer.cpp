@@ -123,6 +123,11 @@ void checkRequiredExtensions(const std::string& path, const std::string& jsonTex
 // More elements than any head has (ICT-FaceKit: 26,719 vertices), so that a
 // declared count cannot make posetalk allocate without bound.
 constexpr size_t kMaxElements = size_t(1) << 24;
+// More shape values (3 x vertices x modes, the dense expression basis) than
+// any avatar needs (100,000 vertices x 220 modes): a file that instances one
+// mesh many times or names many targets on one accessor costs little to
+// write, the model it describes a lot of memory.
+constexpr size_t kMaxBasisValues = size_t(1) << 26;
 
 // One element's components as floats: normalized integers to [0,1] or
 // [-1,1] (glTF 2.0 3.11), other integers as they are (KHR_mesh_quantization).
@@ -138,9 +143,25 @@ float component(const unsigned char* p, int type, bool normalized) {
   }
 }
 
+// An unsigned integer component exactly (as a float, one above 2^24 would round).
+uint32_t unsignedInteger(const unsigned char* p, size_t size) {
+  if (size == 1) return *p;
+  if (size == 2) { uint16_t v; std::memcpy(&v, p, 2); return v; }
+  uint32_t v;
+  std::memcpy(&v, p, 4);
+  return v;
+}
+
+bool isUnsignedInteger(int componentType) {
+  return componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE || componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT ||
+         componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+}
+
 class Reader {
  public:
-  Reader(const std::string& path, const tinygltf::Model& m) : path_(path), m_(m) {}
+  Reader(const std::string& path, const tinygltf::Model& m) : path_(path), m_(m) {
+    for (const tinygltf::Buffer& b : m.buffers) bufferBytes_ += b.data.size();
+  }
 
   // Accessor `index` as `components` floats per element, sparse substitutes
   // applied; every byte range checked against its buffer.
@@ -156,6 +177,14 @@ class Reader {
     // An accessor without a buffer view is all zeros of any declared count:
     // bounded here, before allocating (the others are bounded by their bytes).
     if (a.count > kMaxElements) fail("{}: {} declares {} elements, more than posetalk reads ({})", path_, what, a.count, kMaxElements);
+    // Zeros cost nothing to declare. In a real file an accessor without a
+    // view is a sparse morph target as long as a POSITION whose vertices take
+    // at least a byte each in a buffer: more elements than the buffers have
+    // bytes is a file asking for memory, not an avatar.
+    if (a.bufferView < 0 && a.count > bufferBytes_) {
+      fail("{}: {} declares {} elements and no buffer view, more than the file's {} bytes of buffers describe", path_, what, a.count,
+           bufferBytes_);
+    }
     const unsigned char* base = nullptr;
     size_t stride = 0;
     if (a.bufferView >= 0) std::tie(base, stride) = range(a.bufferView, a.byteOffset, a.count, size_t(size) * size_t(n), what, false);
@@ -166,8 +195,10 @@ class Reader {
       }
     }
     if (a.sparse.isSparse) {
+      // Unsigned integers only (glTF 2.0 3.6.2.3): a negative or fractional
+      // index would name no element (and converting one to a size is undefined).
+      if (!isUnsignedInteger(a.sparse.indices.componentType)) fail("{}: {}: its sparse indices are not unsigned integers", path_, what);
       const int isize = tinygltf::GetComponentSizeInBytes(uint32_t(a.sparse.indices.componentType));
-      if (isize <= 0) fail("{}: {} has sparse indices of an unknown type", path_, what);
       if (a.sparse.count < 0 || size_t(a.sparse.count) > a.count || a.sparse.indices.byteOffset < 0 || a.sparse.values.byteOffset < 0) {
         fail("{}: {}: a sparse part with a negative offset or more substitutes than elements", path_, what);
       }
@@ -176,7 +207,7 @@ class Reader {
       const auto ib = range(a.sparse.indices.bufferView, size_t(a.sparse.indices.byteOffset), count, size_t(isize), what, true).first;
       const auto vb = range(a.sparse.values.bufferView, size_t(a.sparse.values.byteOffset), count, size_t(size) * size_t(n), what, true).first;
       for (size_t s = 0; s < count; ++s) {
-        const auto e = size_t(component(ib + s * size_t(isize), a.sparse.indices.componentType, false));
+        const size_t e = unsignedInteger(ib + s * size_t(isize), size_t(isize));
         if (e >= a.count) fail("{}: {}: a sparse index {} past its {} elements", path_, what, e, a.count);
         for (int c = 0; c < n; ++c) {
           out[e * size_t(n) + size_t(c)] = component(vb + (s * size_t(n) + size_t(c)) * size_t(size), a.componentType, a.normalized);
@@ -218,20 +249,14 @@ class Reader {
     if (index < 0 || size_t(index) >= m_.accessors.size()) fail("{}: {} names accessor {}, which is not in the file", path_, what, index);
     const tinygltf::Accessor& a = m_.accessors[size_t(index)];
     const int type = a.componentType;
-    if (a.type != TINYGLTF_TYPE_SCALAR || (type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-                                          type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)) {
+    if (a.type != TINYGLTF_TYPE_SCALAR || !isUnsignedInteger(type)) {
       fail("{}: {} are not unsigned integer scalars", path_, what);
     }
     if (a.bufferView < 0 || a.sparse.isSparse) fail("{}: {} have no buffer view of their own or are sparse; glTF 2.0 wants one", path_, what);
     const auto size = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(type)));
     const auto [base, stride] = range(a.bufferView, a.byteOffset, a.count, size, what, false);
     std::vector<uint32_t> out(a.count);
-    for (size_t e = 0; e < a.count; ++e) {
-      const unsigned char* p = base + e * stride;
-      if (size == 1) out[e] = *p;
-      else if (size == 2) { uint16_t v; std::memcpy(&v, p, 2); out[e] = v; }
-      else std::memcpy(&out[e], p, 4);
-    }
+    for (size_t e = 0; e < a.count; ++e) out[e] = unsignedInteger(base + e * stride, size);
     return out;
   }
   // The accessor's components per element, 0 for no such accessor.
@@ -242,6 +267,7 @@ class Reader {
  private:
   std::string path_;
   const tinygltf::Model& m_;
+  size_t bufferBytes_ = 0;
 };
 
 Eigen::Matrix4d localMatrix(const tinygltf::Node& n) {
@@ -339,6 +365,36 @@ Tile makeTile(const std::string& path, const tinygltf::Model& m, int image, cons
   return t;
 }
 
+// The files a .gltf names (buffers, images beside it) read by posetalk's one
+// rule for inputs, not tinygltf's defaults: those open a FIFO to see that it
+// exists (and wait forever for a writer), and read a folder as a file of the
+// size lseek claims for it (2^63 bytes on ext4: std::bad_alloc). The first
+// refusal is kept for the error message (tinygltf's own would wrap it).
+bool fileExists(const std::string& path, void*) {
+  std::error_code ec;
+  return fs::exists(path, ec);
+}
+
+std::string expandNothing(const std::string& path, void*) { return path; }
+
+bool readNamedFile(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* problem) {
+  try {
+    const std::string bytes = readRegularFile(path, "buffer or image file");
+    out->assign(bytes.begin(), bytes.end());
+    return true;
+  } catch (const Error& e) {
+    auto* first = static_cast<std::string*>(problem);
+    if (first->empty()) *first = e.what();
+    if (err) *err += e.what();
+    return false;
+  }
+}
+
+bool writeNothing(std::string* err, const std::string& path, const std::vector<unsigned char>&, void*) {
+  if (err) *err += path + ": the importer writes no files";
+  return false;
+}
+
 // One mesh instance in the scene: a node, its mesh, the per-vertex
 // transform it gets (the node's world matrix, or its skin's).
 struct Instance {
@@ -406,12 +462,15 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
   checkRequiredExtensions(path, binary ? glbJson(path, bytes) : bytes, binary);
 
   tinygltf::TinyGLTF loader;
+  std::string namedFileProblem;
+  loader.SetFsCallbacks({&fileExists, &expandNothing, &readNamedFile, &writeNothing, &namedFileProblem});
   tinygltf::Model m;
   std::string err, warn;
   const std::string base = fs::path(path).parent_path().string();
   const bool ok = binary ? loader.LoadBinaryFromMemory(&m, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
                                                         unsigned(bytes.size()), base)
                          : loader.LoadASCIIFromString(&m, &err, &warn, bytes.data(), unsigned(bytes.size()), base);
+  if (!ok && !namedFileProblem.empty()) fail("{}: a file it names: {}", path, namedFileProblem);
   if (!ok) fail("{}: not a readable glTF 2.0 file ({})", path, oneLine(err.empty() ? "tinygltf gave no reason" : err));
   if (m.meshes.empty()) fail("{}: has no mesh (posetalk imports a head mesh with morph targets)", path);
 
@@ -466,10 +525,29 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
   if (instances.empty()) fail("{}: no node of its scene shows a mesh", path);
 
   bool anyTargets = false, anySkin = false;
+  // What the scene's instances add up to, bounded before any is read: a
+  // mesh shown by many nodes is read once per node.
+  size_t sceneVertices = 0, targetValues = 0;
   for (const Instance& i : instances) {
     for (const tinygltf::Primitive& p : m.meshes[size_t(i.mesh)].primitives) {
       anyTargets |= !p.targets.empty();
       anySkin |= i.skin >= 0 || p.attributes.count("JOINTS_0");
+      // (An accessor declaring more than kMaxElements is refused by name when read.)
+      const auto pos = p.attributes.find("POSITION");
+      const size_t declared = pos != p.attributes.end() && pos->second >= 0 && size_t(pos->second) < m.accessors.size()
+                                  ? m.accessors[size_t(pos->second)].count
+                                  : 0;
+      const size_t nv = declared <= kMaxElements ? declared : 0;
+      sceneVertices += nv;
+      targetValues += 3 * nv * std::min(p.targets.size(), kMaxBasisValues);
+      if (sceneVertices > kMaxElements) {
+        fail("{}: its scene shows more than {} vertices (its meshes once per node that shows them), more than posetalk reads", path,
+             kMaxElements);
+      }
+      if (targetValues > kMaxBasisValues) {
+        fail("{}: its morph targets move more than {} values (3 x vertices x targets, over the nodes that show them), more than posetalk reads", path,
+             kMaxBasisValues);
+      }
     }
   }
   if (!anyTargets && anySkin) {
@@ -612,10 +690,15 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
         for (size_t v = 0; v < nv; ++v) {
           double sum = 0;
           for (int c = 0; c < 4; ++c) {
-            const auto j = size_t(joints[v * 4 + size_t(c)]);
             const double w = weights[v * 4 + size_t(c)];
             if (w == 0) continue;
-            if (j >= jointMatrices.size()) fail("{}: {}: a vertex names joint {} of {}", path, where, j, jointMatrices.size());
+            // Checked as read (any component type, normalized or not) before it
+            // becomes an index: a negative or huge one converts to no size.
+            const float joint = joints[v * 4 + size_t(c)];
+            if (!(joint >= 0 && joint < float(jointMatrices.size())) || joint != std::floor(joint)) {
+              fail("{}: {}: a vertex names joint {} of {}", path, where, joint, jointMatrices.size());
+            }
+            const auto j = size_t(joint);
             transform[v] += w * jointMatrices[j];
             sum += w;
           }
@@ -736,6 +819,10 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
   model.mean.resize(Eigen::Index(3 * nv));
   for (size_t i = 0; i < 3 * nv; ++i) model.mean[Eigen::Index(i)] = float(positions[i]);
   model.identityBasis.resize(Eigen::Index(3 * nv), 0);
+  // Dense: every mode holds every vertex, a map's split targets included.
+  if (3 * nv * model.expressionNames.size() > kMaxBasisValues) {
+    fail("{}: {} vertices x {} modes, more shape values than posetalk reads ({})", path, nv, model.expressionNames.size(), kMaxBasisValues);
+  }
   model.expressionBasis = Eigen::MatrixXf::Zero(Eigen::Index(3 * nv), Eigen::Index(model.expressionNames.size()));
   for (size_t k = 0; k < deltas.size(); ++k) {
     for (const auto& [v, d] : deltas[k]) model.expressionBasis.block<3, 1>(Eigen::Index(3 * v), Eigen::Index(k)) = d.cast<float>();
