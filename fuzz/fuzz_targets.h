@@ -15,6 +15,7 @@
 #include "src/core/npy.h"
 #include "src/data/pose_csv.h"
 #include "src/data/tracker_import.h"
+#include "src/face/gltf_importer.h"
 #include "src/face/model_file.h"
 
 namespace posetalk::fuzz {
@@ -71,6 +72,41 @@ inline void scene(const uint8_t* data, size_t size) {
   }
   const std::string path = writeInput(reinterpret_cast<const uint8_t*>(json.data()), json.size(), "scene.json");
   expectOnlyPosetalkErrors([&] { loadScene(path, overrides); });
+}
+
+// glTF 2.0 avatars, as `model import --gltf F [--blendshape-map M]` and
+// `--model F` read them. The first byte says what the rest is, so one corpus
+// covers tinygltf's binary and JSON loaders and the map reader:
+//   0 (mod 3)  a .glb, through loadModelNamed (`--model head.glb`);
+//   1          a .gltf (JSON; its buffers and images as data: URIs), the same;
+//   2          a blendshape map (JSON) up to a line "--", then the .glb it is
+//              applied to: readBlendshapeMap, then importGltf (`model import`).
+// Each kind in a folder of its own: a .gltf naming a file beside it finds
+// only itself, never another kind's last input (a report must replay alone).
+// Returns the model, or throws what the readers throw.
+inline MorphableModel importGltfInput(const uint8_t* data, size_t size) {
+  static const std::string dir = [] {
+    for (const char* d : {"glb", "gltf", "map"}) std::filesystem::create_directories(scratch() + "/" + d);
+    return scratch();
+  }();
+  if (size == 0) fail("{}: an empty fuzz input (no mode byte)", dir);
+  const uint8_t* rest = data + 1;
+  const size_t n = size - 1;
+  switch (data[0] % 3) {
+    case 0: return loadModelNamed(writeInput(rest, n, "glb/head.glb"));
+    case 1: return loadModelNamed(writeInput(rest, n, "gltf/head.gltf"));
+    default: {
+      const std::string text(reinterpret_cast<const char*>(rest), n);
+      const size_t split = text.find("\n--\n");
+      const std::string map = text.substr(0, split), glb = split == std::string::npos ? "" : text.substr(split + 4);
+      const BlendshapeMap m = readBlendshapeMap(writeInput(reinterpret_cast<const uint8_t*>(map.data()), map.size(), "map/map.json"));
+      return importGltf(writeInput(reinterpret_cast<const uint8_t*>(glb.data()), glb.size(), "map/head.glb"), &m);
+    }
+  }
+}
+
+inline void gltf(const uint8_t* data, size_t size) {
+  expectOnlyPosetalkErrors([&] { importGltfInput(data, size); });
 }
 
 }  // namespace posetalk::fuzz

@@ -11,7 +11,7 @@
 #   POSETALK_FUZZ_SEED=N     libFuzzer's random seed (default: from the clock);
 #                            ctest fixes it, so a run explores what the last did
 #
-# Targets: npy pose_csv ptm model_header deep3d_mat scene. ctest runs every
+# Targets: npy pose_csv ptm model_header deep3d_mat scene gltf. ctest runs every
 # target for 30 s (Fuzz.EveryFormatFor30sUnderSanitizers), and replays the
 # committed corpus (inputs that once failed among them) through the normal
 # build (fuzz_corpus_test).
@@ -22,7 +22,7 @@ seconds=${1:-60}
 case "$seconds" in
   ''|*[!0-9]*) echo "fuzz.sh: SECONDS must be a whole number of seconds, not '$seconds'" >&2; exit 2 ;;
 esac
-targets=${*:-"npy pose_csv ptm model_header deep3d_mat scene"}
+targets=${*:-"npy pose_csv ptm model_header deep3d_mat scene gltf"}
 build=${POSETALK_FUZZ_BUILD:-build-fuzz}
 for t in $targets; do
   [ -d "fuzz/corpus/$t" ] || { echo "fuzz.sh: no target '$t' (fuzz/corpus/$t does not exist)" >&2; exit 2; }

@@ -56,11 +56,13 @@ target_compile_definitions(export_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOUR
 
 # The fuzz targets' committed corpora through the normal build, and every
 # target fuzzed for 30 s under ASan+UBSan (scripts/fuzz.sh: a clang build of
-# the readers in the build folder, then 6 x 30 s; about 8 minutes on 2 cores).
+# the readers in the build folder, then 7 x 30 s; about 9.5 minutes on 2
+# cores, of which glTF's 80 s: 45 s compiling tinygltf and stb_image
+# instrumented, 30 s fuzzing).
 posetalk_test(fuzz_corpus_test fuzz_corpus_test.cpp ${CMAKE_SOURCE_DIR}/src/app/model_info.cpp)
 target_compile_definitions(fuzz_corpus_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_test(NAME Fuzz.EveryFormatFor30sUnderSanitizers
-         COMMAND sh ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh 30 npy pose_csv ptm model_header deep3d_mat scene)
+         COMMAND sh ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh 30 npy pose_csv ptm model_header deep3d_mat scene gltf)
 set_tests_properties(Fuzz.EveryFormatFor30sUnderSanitizers PROPERTIES
                      ENVIRONMENT "POSETALK_FUZZ_BUILD=${CMAKE_BINARY_DIR}/fuzz-build;POSETALK_FUZZ_SEED=1" TIMEOUT 2400)
 
