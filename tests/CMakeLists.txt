@@ -8,11 +8,14 @@ target_link_libraries(posetalk_test_support PUBLIC GTest::gtest PkgConfig::FFMPE
                       OpenImageIO::OpenImageIO PRIVATE posetalk_warnings)
 add_dependencies(posetalk_test_support posetalk)
 
+# ctest's bound on one test (it catches hangs); scripts/check-sanitizers.sh
+# widens it, since under ASan and UBSan the longest tests ran past 600 s.
+set(POSETALK_TEST_TIMEOUT 600 CACHE STRING "Seconds ctest allows one test")
 function(posetalk_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE posetalk_test_support posetalk_audio posetalk_video
                         posetalk_data posetalk_face posetalk_renderer posetalk_app_support posetalk_core GTest::gtest_main posetalk_warnings)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${POSETALK_TEST_TIMEOUT})
 endfunction()
 
 posetalk_test(core_test core_test.cpp)

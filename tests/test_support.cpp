@@ -73,10 +73,14 @@ std::string readFile(const std::string& path) {
   return std::string(std::istreambuf_iterator<char>(f), {});
 }
 
-std::string timeoutPrefix(int seconds) {
+double timeScale() {
   double scale = 1;
   if (const char* v = std::getenv("POSETALK_TEST_TIME_SCALE"); v && *v) scale = std::max(1.0, std::atof(v));
-  return "timeout " + std::to_string(int(std::ceil(seconds * scale))) + " ";
+  return scale;
+}
+
+std::string timeoutPrefix(int seconds) {
+  return "timeout " + std::to_string(int(std::ceil(seconds * timeScale()))) + " ";
 }
 
 CommandResult run(const std::string& command) {
@@ -129,7 +133,7 @@ bool Background::running() {
 }
 
 bool waitUntil(const std::function<bool()>& ready, double seconds) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds * timeScale());
   while (!ready()) {
     if (std::chrono::steady_clock::now() > until) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));

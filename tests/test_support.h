@@ -40,6 +40,8 @@ struct CommandResult {
 // 1): a bound that catches hangs, widened where everything runs slower on
 // purpose (scripts/check-sanitizers.sh sets 6 for ASan and UBSan).
 std::string timeoutPrefix(int seconds);
+// That factor ($POSETALK_TEST_TIME_SCALE, at least 1).
+double timeScale();
 
 // Runs `command` through /bin/sh, capturing stdout and stderr.
 CommandResult run(const std::string& command);
@@ -101,7 +103,8 @@ class Background {
 };
 
 // Polls `ready` every few milliseconds until it is true (returns true) or
-// `seconds` have passed (returns false).
+// `seconds` times timeScale() have passed (returns false): under the
+// sanitizers a PGFace training took more than 60 s to its first checkpoint.
 bool waitUntil(const std::function<bool()>& ready, double seconds);
 
 // Where the tests find the ICT-FaceKit subset: $POSETALK_SHARED/facemodels/ict-facekit
