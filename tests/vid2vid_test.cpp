@@ -329,17 +329,24 @@ TEST(Vid2VidCli, RenderVideoTrainEvaluateAndSynth) {
   EXPECT_FALSE(fs::exists(dir / "odd.mp4"));
 }
 
+// A small dataset of speaker ada with its video rendered at 32x32 (the
+// scene of docs/vid2vid.md): what the training tests train on.
+const char* const kSmall = " -D camera.width=32 -D camera.height=32 -D samples=1";
+void makeRenderedSpeaker(const std::string& ds) {
+  ASSERT_EQ(test::posetalk("dataset synth -o " + quote(ds) + " --speakers 1 --minutes 0.3 --clip-seconds 6 -q").exitCode, 0);
+  const auto render = test::posetalk("dataset render-video --data " + quote(ds) + " --speaker ada --scene " +
+                                     quote(std::string(POSETALK_SOURCE_DIR) + "/scenes/vid2vid-target.json") + kSmall + " -q");
+  ASSERT_EQ(render.exitCode, 0) << render.err;
+}
+
 // train vid2vid SIGKILLed after its checkpoint at iteration 50, run again:
 // it resumes and ends with the bytes of a run never interrupted; no checkpoint
 // and none of the resumed run's temporaries are left.
 TEST(Vid2VidCli, AKilledTrainingResumesToTheSameBytes) {
   test::ScratchDir dir;
-  const std::string ds = dir / "ds", small = " -D camera.width=32 -D camera.height=32 -D samples=1";
-  ASSERT_EQ(test::posetalk("dataset synth -o " + quote(ds) + " --speakers 1 --minutes 0.3 --clip-seconds 6 -q").exitCode, 0);
-  const auto render = test::posetalk("dataset render-video --data " + quote(ds) + " --speaker ada --scene " +
-                                     quote(std::string(POSETALK_SOURCE_DIR) + "/scenes/vid2vid-target.json") + small + " -q");
-  ASSERT_EQ(render.exitCode, 0) << render.err;
-  const std::string train = quote(POSETALK_BIN) + " train vid2vid --data " + quote(ds) + " --speaker ada" + small +
+  const std::string ds = dir / "ds";
+  ASSERT_NO_FATAL_FAILURE(makeRenderedSpeaker(ds));
+  const std::string train = quote(POSETALK_BIN) + " train vid2vid --data " + quote(ds) + " --speaker ada" + kSmall +
                             " --frames 16 --iterations 120 --batch 1 --width 4 --downsampling 1 --blocks 1"
                             " --samples-every 0 --threads 1 --seed 3 -o ";
   const auto whole = test::run(train + quote(dir / "whole/m.v2v") + " -q");
@@ -465,12 +472,9 @@ int freePort() {
 // uninterrupted one.
 TEST(Vid2VidCli, TwoProcessesTrainTheOneProcessModelAndResume) {
   test::ScratchDir dir;
-  const std::string ds = dir / "ds", small = " -D camera.width=32 -D camera.height=32 -D samples=1";
-  ASSERT_EQ(test::posetalk("dataset synth -o " + quote(ds) + " --speakers 1 --minutes 0.3 --clip-seconds 6 -q").exitCode, 0);
-  const auto render = test::posetalk("dataset render-video --data " + quote(ds) + " --speaker ada --scene " +
-                                     quote(std::string(POSETALK_SOURCE_DIR) + "/scenes/vid2vid-target.json") + small + " -q");
-  ASSERT_EQ(render.exitCode, 0) << render.err;
-  const std::string common = " train vid2vid --data " + quote(ds) + " --speaker ada" + small +
+  const std::string ds = dir / "ds";
+  ASSERT_NO_FATAL_FAILURE(makeRenderedSpeaker(ds));
+  const std::string common = " train vid2vid --data " + quote(ds) + " --speaker ada" + kSmall +
                              " --frames 16 --width 4 --downsampling 1 --blocks 1 --threads 1 --seed 3";
   // Both ranks in the background; the exit status of each.
   auto twoProcesses = [&](const std::string& args, const std::string& model, std::vector<int>* statuses = nullptr,
