@@ -7,12 +7,18 @@
 // mesh in the same run (printed as a ratio). Also the morphable model's
 // vertices-from-coefficients time.
 //
-//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]]
+// CPU time a frame (all threads) is printed beside the wall time: it is the
+// steadier figure when other jobs share the machine. "bits" is a hash of
+// every frame's float pixels: an optimization that should not change the
+// image must not change it.
+//
+//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]] [--no-psnr]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -33,8 +39,18 @@ int main(int argc, char** argv) {
   int frames = 60, size = 512, threads = 0;
   std::vector<double> contrasts;  // more adaptive settings at --spp (4)
   int extraSpp = 4;
-  for (int i = 1; i + 1 < argc; i += 2) {
+  bool quality = true;  // --no-psnr: skip the 256-sample reference (quick timing runs)
+  for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
+    if (a == "--no-psnr") {
+      quality = false;
+      --i;
+      continue;
+    }
+    if (i + 1 >= argc) {
+      std::fprintf(stderr, "bench_render: %s needs a value\n", argv[i]);
+      return 2;
+    }
     if (a == "--frames") frames = std::atoi(argv[i + 1]);
     else if (a == "--size") size = std::atoi(argv[i + 1]);
     else if (a == "--threads") threads = std::atoi(argv[i + 1]);
@@ -113,8 +129,9 @@ int main(int argc, char** argv) {
     }
     return out;
   };
-  const auto reference = renderFrames(sceneWith(256, 0), qualityFrames);
+  const auto reference = quality ? renderFrames(sceneWith(256, 0), qualityFrames) : std::vector<std::vector<float>>{};
   auto psnr = [&](const std::vector<std::vector<float>>& images) {
+    if (!quality) return std::nan("");
     double se = 0, n = 0;
     for (size_t k = 0; k < images.size(); ++k) {
       for (size_t i = 0; i < images[k].size(); ++i) se += double(images[k][i] - reference[k][i]) * (images[k][i] - reference[k][i]), ++n;
@@ -136,9 +153,10 @@ int main(int argc, char** argv) {
     HeadPose pose;
     pose.tz = scene.headDistance;
     Framebuffer fb;
-    uint64_t rays = 0;
+    uint64_t rays = 0, bits = 0xcbf29ce484222325ull;  // FNV-1a over the frames' floats
     double renderTime = 0;
     const auto t0 = std::chrono::steady_clock::now();
+    const double cpu0 = bench::processCpuSeconds();
     for (int f = 0; f < frames; ++f) {
       motion(f, pose);
       renderer.setHead(vertices.data(), poseToTransform(pose));
@@ -146,17 +164,23 @@ int main(int argc, char** argv) {
       renderer.render(uint32_t(f), fb);
       renderTime += secondsSince(r0);
       rays += renderer.lastRayCount();
+      for (float v : fb.rgb) {
+        uint32_t u;
+        std::memcpy(&u, &v, 4);
+        bits = (bits ^ u) * 0x100000001b3ull;
+      }
     }
     const double total = secondsSince(t0);
-    const double quality = psnr(renderFrames(scene, qualityFrames));
+    const double cpu = bench::processCpuSeconds() - cpu0;
+    const double dB = quality ? psnr(renderFrames(scene, qualityFrames)) : std::nan("");
     if (setting.spp == 1) raw = renderer.rawIntersectRaysPerSecond(20);
     if (setting.spp == 4 && setting.contrast == 0) uniform4 = frames / total;
     const std::string name = setting.contrast > 0 ? fmt::format("{} spp adaptive ({:.3g})", setting.spp, setting.contrast)
                                                   : fmt::format("{} spp uniform", setting.spp);
-    std::printf("  %-24s %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms), %.1f Mrays/s, "
-                "PSNR %.2f dB against 256 spp%s\n",
-                name.c_str(), frames / total, 1000 * total / frames, 1000 * renderTime / frames, rays / renderTime / 1e6,
-                quality,
+    std::printf("  %-24s %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms; CPU %.1f ms a frame), "
+                "%.1f Mrays/s, PSNR %.2f dB against 256 spp, bits %016llx%s\n",
+                name.c_str(), frames / total, 1000 * total / frames, 1000 * renderTime / frames, 1000 * cpu / frames,
+                rays / renderTime / 1e6, dB, (unsigned long long)bits,
                 setting.contrast > 0 && uniform4 > 0 ? fmt::format(", {:.2f}x the frames/s of 4 spp uniform", frames / total / uniform4).c_str() : "");
     if (setting.spp == 1) {
       std::printf("  raw Embree rtcIntersect1, primary rays, same mesh: %.1f Mrays/s\n", raw / 1e6);

@@ -389,10 +389,20 @@ struct Renderer::Impl {
       return;
     }
     // The pixels to shade (tile-local indices).
+    // In 4x4 blocks: a packet of 16 camera rays is then a small square of
+    // the image (a narrow frustum Embree traverses together) rather than a
+    // row 16 pixels wide, and their shadow rays start close together too.
     auto& pix = t.pix;
     pix.clear();
-    for (int i = 0; i < w * (y1 - y0); ++i) {
-      if (!only || only[size_t(y0 + i / w) * size_t(cam.width) + size_t(x0 + i % w)]) pix.push_back(i);
+    const int h = y1 - y0;
+    for (int by = 0; by < h; by += 4) {
+      for (int bx = 0; bx < w; bx += 4) {
+        for (int yy = by; yy < std::min(by + 4, h); ++yy) {
+          for (int xx = bx; xx < std::min(bx + 4, w); ++xx) {
+            if (!only || only[size_t(y0 + yy) * size_t(cam.width) + size_t(x0 + xx)]) pix.push_back(yy * w + xx);
+          }
+        }
+      }
     }
     const int n = int(pix.size());
     if (n == 0) return;
