@@ -180,7 +180,7 @@ int main(int argc, char** argv) {
     std::printf("  %-24s %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms; CPU %.1f ms a frame), "
                 "%.1f Mrays/s, PSNR %.2f dB against 256 spp, bits %016llx%s\n",
                 name.c_str(), frames / total, 1000 * total / frames, 1000 * renderTime / frames, 1000 * cpu / frames,
-                rays / renderTime / 1e6, dB, (unsigned long long)bits,
+                rays / renderTime / 1e6, dB, static_cast<unsigned long long>(bits),
                 setting.contrast > 0 && uniform4 > 0 ? fmt::format(", {:.2f}x the frames/s of 4 spp uniform", frames / total / uniform4).c_str() : "");
     if (setting.spp == 1) {
       std::printf("  raw Embree rtcIntersect1, primary rays, same mesh: %.1f Mrays/s\n", raw / 1e6);

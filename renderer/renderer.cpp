@@ -201,6 +201,8 @@ struct Renderer::Impl {
     }
   }
 
+  float srgbTable[256];  // srgbToLinear(k / 255)
+
   Eigen::Vector3f textureLookup(float u, float v) const {
     const int w = mesh.textureWidth, h = mesh.textureHeight;
     const float x = std::clamp(u, 0.0f, 1.0f) * float(w) - 0.5f;
@@ -208,6 +210,14 @@ struct Renderer::Impl {
     const int x0 = std::clamp(int(std::floor(x)), 0, w - 1), y0 = std::clamp(int(std::floor(y)), 0, h - 1);
     const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
     const float fx = std::clamp(x - float(x0), 0.0f, 1.0f), fy = std::clamp(y - float(y0), 0.0f, 1.0f);
+    if (!mesh.textureSrgb8.empty()) {
+      const uint8_t* t = mesh.textureSrgb8.data();
+      auto at = [&](int xi, int yi) {
+        const uint8_t* c = &t[(size_t(yi) * size_t(w) + size_t(xi)) * 3];
+        return Eigen::Vector3f(srgbTable[c[0]], srgbTable[c[1]], srgbTable[c[2]]);
+      };
+      return (at(x0, y0) * (1 - fx) + at(x1, y0) * fx) * (1 - fy) + (at(x0, y1) * (1 - fx) + at(x1, y1) * fx) * fy;
+    }
     auto at = [&](int xi, int yi) {
       return Eigen::Map<const Eigen::Vector3f>(&mesh.texture[(size_t(yi) * size_t(w) + size_t(xi)) * 3]);
     };
@@ -226,12 +236,14 @@ struct Renderer::Impl {
 
   static inline const SurfaceMaterial kPropMaterial{};
 
-  Surface surfaceAt(const RTCRayHit& rh, const Eigen::Vector3f& dir) const {
+  // The surface a camera ray (lane `l` of a packet, from the origin) hit.
+  Surface surfaceAt(const RTCRayHit16& rh, int l, const Eigen::Vector3f& dir) const {
     Surface sf;
-    sf.position = Eigen::Vector3f(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z) + dir * rh.ray.tfar;
-    if (rh.hit.geomID == headId) {
-      const uint32_t* i = &mesh.triangles[3 * size_t(rh.hit.primID)];
-      const float u = rh.hit.u, v = rh.hit.v, w = 1.0f - u - v;
+    sf.position = Eigen::Vector3f(0, 0, 0) + dir * rh.ray.tfar[l];
+    const unsigned geomID = rh.hit.geomID[l], primID = rh.hit.primID[l];
+    if (geomID == headId) {
+      const uint32_t* i = &mesh.triangles[3 * size_t(primID)];
+      const float u = rh.hit.u[l], v = rh.hit.v[l], w = 1.0f - u - v;
       auto interp3 = [&](const std::vector<float>& a) {
         return (Eigen::Map<const Eigen::Vector3f>(&a[3 * i[0]]) * w + Eigen::Map<const Eigen::Vector3f>(&a[3 * i[1]]) * u +
                 Eigen::Map<const Eigen::Vector3f>(&a[3 * i[2]]) * v).eval();
@@ -241,13 +253,13 @@ struct Renderer::Impl {
         auto uvAt = [&](uint32_t k) { return Eigen::Vector2f(mesh.uvs[2 * k], mesh.uvs[2 * k + 1]); };
         sf.uv = uvAt(i[0]) * w + uvAt(i[1]) * u + uvAt(i[2]) * v;
       }
-      sf.material = &mesh.materials[mesh.triangleMaterial[size_t(rh.hit.primID)]];
+      sf.material = &mesh.materials[mesh.triangleMaterial[size_t(primID)]];
       sf.albedo = mesh.albedo.empty() ? textureLookup(sf.uv.x(), sf.uv.y()) : interp3(mesh.albedo);
       sf.albedo = sf.albedo.cwiseProduct(sf.material->albedoScale);
     } else {
       size_t p = 0;
-      while (p < propIds.size() && propIds[p] != rh.hit.geomID) ++p;
-      sf.normal = Eigen::Vector3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z).normalized();
+      while (p < propIds.size() && propIds[p] != geomID) ++p;
+      sf.normal = Eigen::Vector3f(rh.hit.Ng_x[l], rh.hit.Ng_y[l], rh.hit.Ng_z[l]).normalized();
       sf.albedo = props[p].albedo;
       sf.material = &kPropMaterial;
     }
@@ -262,33 +274,35 @@ struct Renderer::Impl {
     return Eigen::Map<const Eigen::Vector3f>(&s.backgroundImage[(size_t(by) * size_t(s.backgroundWidth) + size_t(bx)) * 3]);
   }
 
-  // Occlusion tests for a batch of rays, kPacket at a time: rays from neighbouring
-  // pixels towards one light (or hemisphere) are coherent, which packets use.
-  void occludedBatch(RTCIntersectContext& ctx, const std::vector<Eigen::Vector3f>& org,
-                     const std::vector<Eigen::Vector3f>& dir, float tfar, std::vector<uint8_t>& blocked) {
-    const size_t n = org.size();
-    blocked.assign(n, 0);
-    for (size_t k = 0; k < n; k += kPacket) {
-      alignas(64) RTCRay16 r;
-      alignas(64) int valid[kPacket];
-      for (int l = 0; l < int(kPacket); ++l) {
-        const size_t i = k + size_t(l);
-        valid[l] = i < n ? -1 : 0;
-        const Eigen::Vector3f& o = i < n ? org[i] : org[k];
-        const Eigen::Vector3f& d = i < n ? dir[i] : dir[k];
-        r.org_x[l] = o.x(), r.org_y[l] = o.y(), r.org_z[l] = o.z();
-        r.dir_x[l] = d.x(), r.dir_y[l] = d.y(), r.dir_z[l] = d.z();
-        r.tnear[l] = kRayEpsilon;
-        r.tfar[l] = tfar;
-        r.time[l] = 0;
-        r.mask[l] = 0xFFFFFFFFu;
-        r.id[l] = 0;
-        r.flags[l] = 0;
-      }
-      rtcOccluded16(valid, scene, &ctx, &r);
-      for (int l = 0; l < int(kPacket) && k + size_t(l) < n; ++l) blocked[k + size_t(l)] = r.tfar[l] < 0;
+  // Occlusion tests, one packet: rays from the surfaces of the lanes `active`
+  // marks along `dir`. Rays from neighbouring pixels towards one light (or
+  // hemisphere) are coherent, which packets use.
+  void occludedPacket(RTCIntersectContext& ctx, const bool* active, int lanes, const Surface* surf,
+                      const Eigen::Vector3f* dir, float tfar, uint8_t* blocked) {
+    alignas(64) RTCRay16 r;
+    alignas(64) int valid[kPacket];
+    int first = 0;
+    while (first < lanes && !active[first]) ++first;
+    uint64_t count = 0;
+    for (int l = 0; l < int(kPacket); ++l) {
+      const bool on = l < lanes && active[l];
+      count += on;
+      valid[l] = on ? -1 : 0;
+      const int src = on ? l : first;  // an inactive lane: valid data Embree does not use
+      const Eigen::Vector3f& o = surf[src].position;
+      const Eigen::Vector3f& d = dir[src];
+      r.org_x[l] = o.x(), r.org_y[l] = o.y(), r.org_z[l] = o.z();
+      r.dir_x[l] = d.x(), r.dir_y[l] = d.y(), r.dir_z[l] = d.z();
+      r.tnear[l] = kRayEpsilon;
+      r.tfar[l] = tfar;
+      r.time[l] = 0;
+      r.mask[l] = 0xFFFFFFFFu;
+      r.id[l] = 0;
+      r.flags[l] = 0;
     }
-    tileRays += n;
+    rtcOccluded16(valid, scene, &ctx, &r);
+    for (int l = 0; l < lanes; ++l) blocked[l] = active[l] && r.tfar[l] < 0;
+    tileRays += count;
   }
 
   // Which pixels of a one-sample image need all the samples: those on the
@@ -341,10 +355,10 @@ struct Renderer::Impl {
     });
   }
 
-  // Shades one tile as a wavefront: for each sample, all camera rays of the
-  // tile in packets of kPacket, then each light's shadow rays and the AO rays of
-  // every hit in packets, then the sums. Each pixel's result depends only on
-  // its own samples, so tiles can run in any order on any thread.
+  // Shades one tile a packet of kPacket samples at a time: their camera
+  // rays, then each light's shadow rays and the AO rays as packets, then the
+  // sums. Each pixel's result depends only on its own samples, so tiles can
+  // run in any order on any thread.
   // `spp` samples for each pixel of the tile, or only for those `only` (a
   // mask over the whole frame) marks; their results replace what fb held.
   void renderTile(int tile, uint32_t frame, Framebuffer& fb, uint32_t aovs, uint32_t spp, const uint8_t* only,
@@ -363,14 +377,12 @@ struct Renderer::Impl {
 
     // Per-thread scratch, reused from tile to tile (no allocation per tile).
     struct Scratch {
-      std::vector<Eigen::Vector3f> rgb, nrm, alb, dirs, color, ambient, orgs, rdirs;
+      std::vector<Eigen::Vector3f> rgb, nrm, alb;
       std::vector<Eigen::Vector2f> uvs;
       std::vector<float> depth;
       std::vector<uint32_t> hits, pixelH;
-      std::vector<SampleKey> keys;
-      std::vector<Surface> surf;
-      std::vector<uint8_t> hit, blocked;
-      std::vector<int> list, facing, open, pix;
+      std::vector<int> pix, pixelX, pixelY;
+      std::vector<Cone> cones;  // per light: the direction to it and its cone
     };
     static thread_local Scratch t;
     if (!occupied[size_t(tile)]) {
@@ -394,10 +406,10 @@ struct Renderer::Impl {
     // row 16 pixels wide, and their shadow rays start close together too.
     auto& pix = t.pix;
     pix.clear();
-    const int h = y1 - y0;
-    for (int by = 0; by < h; by += 4) {
+    const int th = y1 - y0;
+    for (int by = 0; by < th; by += 4) {
       for (int bx = 0; bx < w; bx += 4) {
-        for (int yy = by; yy < std::min(by + 4, h); ++yy) {
+        for (int yy = by; yy < std::min(by + 4, th); ++yy) {
           for (int xx = bx; xx < std::min(bx + 4, w); ++xx) {
             if (!only || only[size_t(y0 + yy) * size_t(cam.width) + size_t(x0 + xx)]) pix.push_back(yy * w + xx);
           }
@@ -410,64 +422,69 @@ struct Renderer::Impl {
     // Samples are shaded in batches of several sample indices of all the
     // tile's pixels (sample j of a batch is sample index first + j / n of
     // pixel j % n), so that a pass over a few refined pixels still fills
-    // whole ray packets; each pixel still sums its samples in index order.
+    // whole ray packets. Each packet of kPacket samples is traced, shaded
+    // (its shadow and AO rays traced as packets too) and summed before the
+    // next: everything a sample needs stays in registers and L1. Samples are
+    // summed in j order, so each pixel sums its samples in index order.
     const uint32_t perBatch = std::clamp(uint32_t(kBatchSamples / un), 1u, spp);
-    const size_t batch = un * perBatch;
     t.rgb.assign(un, Eigen::Vector3f::Zero());
     t.nrm.assign(un, Eigen::Vector3f::Zero());
     t.alb.assign(un, Eigen::Vector3f::Zero());
     t.uvs.assign(un, Eigen::Vector2f::Zero());
     t.depth.assign(un, 0.0f);
     t.hits.assign(un, 0);
-    t.dirs.resize(batch);
-    t.keys.resize(batch);
-    t.surf.resize(batch);
-    t.hit.resize(batch);
-    t.color.resize(batch);
-    t.ambient.resize(batch);
     auto& rgb = t.rgb;
     auto& nrm = t.nrm;
     auto& alb = t.alb;
     auto& uvs = t.uvs;
     auto& depth = t.depth;
     auto& hits = t.hits;
-    auto& dirs = t.dirs;
-    auto& keys = t.keys;
-    auto& surf = t.surf;
-    auto& hit = t.hit;
-    auto& color = t.color;
-    auto& ambient = t.ambient;
-    auto& list = t.list;
-    auto& orgs = t.orgs;
-    auto& rdirs = t.rdirs;
-    auto& blocked = t.blocked;
 
     const uint32_t frameH = frameHash(s.seed, s.animatedSeed ? frame : 0u);
     auto& pixelH = t.pixelH;
     pixelH.resize(un);
+    auto& pixelX = t.pixelX;
+    auto& pixelY = t.pixelY;
+    pixelX.resize(un);
+    pixelY.resize(un);
     for (int i = 0; i < n; ++i) {
-      pixelH[size_t(i)] = pixelHash(frameH, uint32_t(x0 + pix[size_t(i)] % w), uint32_t(y0 + pix[size_t(i)] / w));
+      pixelX[size_t(i)] = x0 + pix[size_t(i)] % w, pixelY[size_t(i)] = y0 + pix[size_t(i)] / w;
+      pixelH[size_t(i)] = pixelHash(frameH, uint32_t(pixelX[size_t(i)]), uint32_t(pixelY[size_t(i)]));
     }
+    const size_t lightCount = s.lights.size();
+    auto& cones = t.cones;
+    cones.clear();
+    for (const DirectionalLight& light : s.lights) {
+      cones.emplace_back(-light.direction.normalized(), std::cos(light.angularRadiusDegrees * float(M_PI) / 180.0f));
+    }
+    constexpr int P = int(kPacket);
     for (uint32_t first = 0; first < spp; first += perBatch) {
       const int m = int(un * std::min(perBatch, spp - first));  // samples in this batch
-      const size_t um = size_t(m);
-      for (int j = 0; j < m; ++j) {
-        const int i = j % n;
-        const uint32_t si = first + uint32_t(j / n);
-        const int x = x0 + pix[size_t(i)] % w, y = y0 + pix[size_t(i)] / w;
-        keys[size_t(j)] = sampleKey(pixelH[size_t(i)], si);
-        float dx = 0.5f, dy = 0.5f;  // the first pass of adaptive sampling: the pixel's centre
-        if (!centre) pixelOffset(keys[size_t(j)], si, spp, dx, dy);
-        dirs[size_t(j)] = cam.direction(float(x) + dx, float(y) + dy).normalized();
-      }
-      for (int k = 0; k < m; k += int(kPacket)) {  // camera rays
+      int nextPixel = 0;                                         // j % n and first + j / n, counted up
+      uint32_t nextSample = first;
+      for (int k = 0; k < m; k += P) {
+        const int lanes = std::min(P, m - k);
+        int pixel[kPacket];
+        SampleKey key[kPacket];
+        Eigen::Vector3f dir[kPacket];
         alignas(64) RTCRayHit16 rh;
         alignas(64) int valid[kPacket];
-        for (int l = 0; l < int(kPacket); ++l) {
-          const int i = std::min(k + l, m - 1);
-          valid[l] = k + l < m ? -1 : 0;
+        for (int l = 0; l < P; ++l) {
+          if (l < lanes) {
+            const int i = nextPixel;
+            const uint32_t si = nextSample;
+            if (++nextPixel == n) nextPixel = 0, ++nextSample;
+            pixel[l] = i;
+            key[l] = sampleKey(pixelH[size_t(i)], si);
+            float dx = 0.5f, dy = 0.5f;  // the first pass of adaptive sampling: the pixel's centre
+            if (!centre) pixelOffset(key[l], si, spp, dx, dy);
+            dir[l] = cam.direction(float(pixelX[size_t(i)]) + dx, float(pixelY[size_t(i)]) + dy).normalized();
+          } else {
+            dir[l] = dir[0];  // an inactive lane: valid data Embree does not use
+          }
+          valid[l] = l < lanes ? -1 : 0;
           rh.ray.org_x[l] = rh.ray.org_y[l] = rh.ray.org_z[l] = 0;
-          rh.ray.dir_x[l] = dirs[size_t(i)].x(), rh.ray.dir_y[l] = dirs[size_t(i)].y(), rh.ray.dir_z[l] = dirs[size_t(i)].z();
+          rh.ray.dir_x[l] = dir[l].x(), rh.ray.dir_y[l] = dir[l].y(), rh.ray.dir_z[l] = dir[l].z();
           rh.ray.tnear[l] = 0;
           rh.ray.tfar[l] = std::numeric_limits<float>::infinity();
           rh.ray.time[l] = 0;
@@ -477,94 +494,90 @@ struct Renderer::Impl {
           rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
         }
         rtcIntersect16(valid, scene, &ctx, &rh);
-        for (int l = 0; l < int(kPacket) && k + l < m; ++l) {
-          const size_t i = size_t(k + l);
-          hit[i] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
-          if (!hit[i]) continue;
-          RTCRayHit one{};
-          one.ray.tfar = rh.ray.tfar[l];
-          one.hit.geomID = rh.hit.geomID[l];
-          one.hit.primID = rh.hit.primID[l];
-          one.hit.u = rh.hit.u[l], one.hit.v = rh.hit.v[l];
-          one.hit.Ng_x = rh.hit.Ng_x[l], one.hit.Ng_y = rh.hit.Ng_y[l], one.hit.Ng_z = rh.hit.Ng_z[l];
-          surf[i] = surfaceAt(one, dirs[i]);
-        }
-      }
-      tileRays += uint64_t(m);
+        tileRays += uint64_t(lanes);
 
-      list.clear();
-      for (int j = 0; j < m; ++j) {
-        if (hit[size_t(j)]) list.push_back(j);
-      }
-      // Ambient: the SH environment, darkened by ambient occlusion.
-      for (int j : list) ambient[size_t(j)] = shIrradiance(s.sh, surf[size_t(j)].normal);
-      if (s.aoSamples > 0) {
-        std::vector<int>& open = t.open;
-        open.assign(um, 0);
-        for (int k = 0; k < s.aoSamples; ++k) {
-          orgs.clear();
-          rdirs.clear();
-          for (int j : list) {
-            const Surface& sf = surf[size_t(j)];
-            orgs.push_back(sf.position);
-            rdirs.push_back(sampleCosine(sf.normal, sample1D(keys[size_t(j)], 10 + 2 * uint32_t(k)),
-                                         sample1D(keys[size_t(j)], 11 + 2 * uint32_t(k))));
+        Surface surf[kPacket];
+        Eigen::Vector3f color[kPacket];
+        bool hit[kPacket];
+        int hitCount = 0;
+        for (int l = 0; l < lanes; ++l) {
+          hit[l] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+          if (!hit[l]) continue;
+          ++hitCount;
+          surf[l] = surfaceAt(rh, l, dir[l]);
+        }
+        if (hitCount > 0) {
+          // Ambient: the SH environment, darkened by ambient occlusion.
+          Eigen::Vector3f ambient[kPacket];
+          for (int l = 0; l < lanes; ++l) {
+            if (hit[l]) ambient[l] = shIrradiance(s.sh, surf[l].normal);
           }
-          occludedBatch(ctx, orgs, rdirs, s.aoDistance, blocked);
-          for (size_t q = 0; q < list.size(); ++q) open[size_t(list[q])] += !blocked[q];
-        }
-        for (int j : list) ambient[size_t(j)] *= float(open[size_t(j)]) / float(s.aoSamples);
-      }
-      for (int j : list) color[size_t(j)] = surf[size_t(j)].albedo.cwiseProduct(ambient[size_t(j)]);
-      // Direct light, with each light's shadow rays traced together.
-      for (size_t l = 0; l < s.lights.size(); ++l) {
-        const DirectionalLight& light = s.lights[l];
-        const Eigen::Vector3f toLight = -light.direction.normalized();
-        std::vector<int>& facing = t.facing;
-        facing.clear();
-        orgs.clear();
-        rdirs.clear();
-        const Cone cone(toLight, std::cos(light.angularRadiusDegrees * float(M_PI) / 180.0f));
-        for (int j : list) {
-          if (surf[size_t(j)].normal.dot(toLight) <= 0) continue;
-          facing.push_back(j);
-          Eigen::Vector3f d = toLight;
-          if (light.shadows && light.angularRadiusDegrees > 0) {
-            d = cone.sample(sample1D(keys[size_t(j)], 2 + 2 * uint32_t(l)), sample1D(keys[size_t(j)], 3 + 2 * uint32_t(l)));
+          if (s.aoSamples > 0) {
+            int open[kPacket] = {};
+            for (int a = 0; a < s.aoSamples; ++a) {
+              Eigen::Vector3f d[kPacket];
+              for (int l = 0; l < lanes; ++l) {
+                if (hit[l]) {
+                  d[l] = sampleCosine(surf[l].normal, sample1D(key[l], 10 + 2 * uint32_t(a)), sample1D(key[l], 11 + 2 * uint32_t(a)));
+                }
+              }
+              uint8_t blocked[kPacket];
+              occludedPacket(ctx, hit, lanes, surf, d, s.aoDistance, blocked);
+              for (int l = 0; l < lanes; ++l) open[l] += hit[l] && !blocked[l];
+            }
+            for (int l = 0; l < lanes; ++l) {
+              if (hit[l]) ambient[l] *= float(open[l]) / float(s.aoSamples);
+            }
           }
-          orgs.push_back(surf[size_t(j)].position);
-          rdirs.push_back(d);
+          for (int l = 0; l < lanes; ++l) {
+            if (hit[l]) color[l] = surf[l].albedo.cwiseProduct(ambient[l]);
+          }
+          // Direct light, with each light's shadow rays traced together.
+          for (size_t li = 0; li < lightCount; ++li) {
+            const DirectionalLight& light = s.lights[li];
+            const Cone& cone = cones[li];
+            const Eigen::Vector3f& toLight = cone.axis;
+            bool facing[kPacket];
+            Eigen::Vector3f d[kPacket];
+            int facingCount = 0;
+            for (int l = 0; l < lanes; ++l) {
+              facing[l] = hit[l] && surf[l].normal.dot(toLight) > 0;
+              if (!facing[l]) continue;
+              ++facingCount;
+              d[l] = toLight;
+              if (light.shadows && light.angularRadiusDegrees > 0) {
+                d[l] = cone.sample(sample1D(key[l], 2 + 2 * uint32_t(li)), sample1D(key[l], 3 + 2 * uint32_t(li)));
+              }
+            }
+            if (facingCount == 0) continue;
+            uint8_t blocked[kPacket] = {};
+            if (light.shadows) occludedPacket(ctx, facing, lanes, surf, d, std::numeric_limits<float>::infinity(), blocked);
+            for (int l = 0; l < lanes; ++l) {
+              if (!facing[l] || blocked[l]) continue;
+              const Surface& sf = surf[l];
+              const float nl = sf.normal.dot(toLight);
+              const Eigen::Vector3f h = (toLight - dir[l]).normalized();
+              // Energy-normalized Blinn-Phong lobe.
+              const float nh = sf.normal.dot(h);
+              const bool lobe = sf.material == &kPropMaterial ? nh > 0 : nh > highlightCutoff[size_t(sf.material - mesh.materials.data())];
+              const float spec = lobe ? sf.material->specular * std::pow(nh, sf.material->shininess) * (sf.material->shininess + 8.0f) / 8.0f : 0.0f;
+              color[l] += (sf.albedo * nl + Eigen::Vector3f::Constant(spec * nl)).cwiseProduct(light.color);
+            }
+          }
         }
-        if (light.shadows) {
-          occludedBatch(ctx, orgs, rdirs, std::numeric_limits<float>::infinity(), blocked);
-        } else {
-          blocked.assign(facing.size(), 0);
+        for (int l = 0; l < lanes; ++l) {  // in sample order
+          const size_t u = size_t(pixel[l]);
+          if (!hit[l]) {
+            rgb[u] += backgroundAt(pixelX[u], pixelY[u]);
+            continue;
+          }
+          rgb[u] += color[l];
+          ++hits[u];
+          depth[u] += surf[l].position.z();
+          nrm[u] += surf[l].normal;
+          alb[u] += surf[l].albedo;
+          uvs[u] += surf[l].uv;
         }
-        for (size_t q = 0; q < facing.size(); ++q) {
-          if (blocked[q]) continue;
-          const size_t j = size_t(facing[q]);
-          const Surface& sf = surf[j];
-          const float nl = sf.normal.dot(toLight);
-          const Eigen::Vector3f h = (toLight - dirs[j]).normalized();
-          // Energy-normalized Blinn-Phong lobe.
-          const float nh = sf.normal.dot(h);
-          const bool lobe = sf.material == &kPropMaterial ? nh > 0 : nh > highlightCutoff[size_t(sf.material - mesh.materials.data())];
-          const float spec = lobe ? sf.material->specular * std::pow(nh, sf.material->shininess) * (sf.material->shininess + 8.0f) / 8.0f : 0.0f;
-          color[j] += (sf.albedo * nl + Eigen::Vector3f::Constant(spec * nl)).cwiseProduct(light.color);
-        }
-      }
-      for (int j = 0; j < m; ++j) {  // in sample order: each pixel's sum runs over its samples in index order
-        const size_t q = size_t(j), u = size_t(j % n);
-        if (!hit[q]) {
-          rgb[u] += backgroundAt(x0 + pix[u] % w, y0 + pix[u] / w);
-          continue;
-        }
-        rgb[u] += color[q];
-        ++hits[u];
-        depth[u] += surf[q].position.z();
-        nrm[u] += surf[q].normal;
-        alb[u] += surf[q].albedo;
-        uvs[u] += surf[q].uv;
       }
     }
     for (int i = 0; i < n; ++i) {
@@ -591,6 +604,7 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   d.s = settings;
   d.mesh = std::move(head);
   d.props = std::move(props);
+  for (int k = 0; k < 256; ++k) d.srgbTable[k] = srgbToLinear(float(k) / 255.0f);
   for (const SurfaceMaterial& m : d.mesh.materials) {
     d.highlightCutoff.push_back(std::pow(1e-6f * 8.0f / (m.shininess + 8.0f), 1.0f / std::max(1.0f, m.shininess)));
   }

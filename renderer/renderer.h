@@ -20,6 +20,7 @@
 #include <Eigen/Geometry>
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -30,6 +31,9 @@
 #include "renderer/sh_lighting.h"
 
 namespace posetalk {
+
+// sRGB's decoding curve (IEC 61966-2-1), for c in [0, 1].
+inline float srgbToLinear(float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); }
 
 struct SurfaceMaterial {
   Eigen::Vector3f albedoScale = Eigen::Vector3f::Ones();  // multiplies the mesh's albedo
@@ -80,6 +84,11 @@ struct RenderMesh {
   std::vector<float> uvs;     // 2 per vertex, v up
   int textureWidth = 0, textureHeight = 0;
   std::vector<float> texture;  // linear RGB, row 0 at v = 1
+  // Or, instead of `texture`: 8-bit sRGB, 3 per texel (as model files hold
+  // it), decoded per texel through a 256-entry table of srgbToLinear: the
+  // same values as decoding it up front, in a quarter of the memory a
+  // lookup reads (a 1024x1024 texture no longer spills out of the caches).
+  std::vector<uint8_t> textureSrgb8;
   int vertexCount = 0;
 };
 

@@ -94,7 +94,7 @@ std::vector<float> readImageLinear(const std::string& file, const std::string& k
   for (size_t i = 0; i < size_t(width) * size_t(height); ++i) {
     for (int c = 0; c < 3; ++c) {
       const float v = px[i * size_t(nch) + size_t(nch >= 3 ? c : 0)];
-      rgb[i * 3 + size_t(c)] = linear ? v : (v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f));
+      rgb[i * 3 + size_t(c)] = linear ? v : srgbToLinear(v);
     }
   }
   return rgb;

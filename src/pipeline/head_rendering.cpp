@@ -25,11 +25,7 @@ RenderMesh renderMeshFor(const MorphableModel& model) {
   if (!model.texture.empty()) {
     mesh.textureWidth = model.textureWidth;
     mesh.textureHeight = model.textureHeight;
-    mesh.texture.resize(model.texture.size());
-    for (size_t i = 0; i < model.texture.size(); ++i) {
-      const float c = float(model.texture[i]) / 255.0f;
-      mesh.texture[i] = c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);  // sRGB decode
-    }
+    mesh.textureSrgb8 = model.texture;
   }
   return mesh;
 }

@@ -24,6 +24,7 @@ HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options
     if (model_.uvs.empty()) fail("{}: material.texture: model {} has no UVs to map a texture with", scene_.path, model_.name);
     mesh.albedo.clear();
     mesh.texture = scene_.texture;
+    mesh.textureSrgb8.clear();
     mesh.textureWidth = scene_.textureWidth;
     mesh.textureHeight = scene_.textureHeight;
   }
