@@ -70,7 +70,20 @@ std::string lowerExtension(const std::string& path) {
 void toSrgb8(const Framebuffer& fb, std::vector<uint8_t>& rgb) {
   rgb.resize(fb.rgb.size());
   const SrgbTable& table = srgbTable();
-  for (size_t i = 0; i < fb.rgb.size(); ++i) rgb[i] = table.encode(fb.rgb[i]);
+  // Most of a frame is one background colour: a pixel equal to the one
+  // before it (bit for bit) copies its code.
+  const size_t n = fb.rgb.size() / 3;
+  uint32_t last[3] = {};
+  for (size_t p = 0; p < n; ++p) {
+    uint32_t bits[3];
+    std::memcpy(bits, &fb.rgb[3 * p], sizeof bits);
+    if (p > 0 && bits[0] == last[0] && bits[1] == last[1] && bits[2] == last[2]) {
+      std::memcpy(&rgb[3 * p], &rgb[3 * p - 3], 3);
+      continue;
+    }
+    for (size_t c = 0; c < 3; ++c) rgb[3 * p + c] = table.encode(fb.rgb[3 * p + c]);
+    std::memcpy(last, bits, sizeof bits);
+  }
 }
 
 void writeFrame(const std::string& path, const Framebuffer& fb) {

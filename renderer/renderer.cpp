@@ -157,9 +157,20 @@ struct Renderer::Impl {
 
   // Marks the tiles the camera-space triangles' projections may touch. A
   // triangle reaching the camera's plane (z <= 1 mm) could project anywhere:
-  // then every tile is marked.
-  void markTiles(const float* cameraPositions, const uint32_t* triangles, size_t count, std::vector<uint8_t>& tiles) const {
+  // then every tile is marked. Each vertex is projected once (a vertex is
+  // a corner of six triangles), NaN for one at or behind that plane.
+  std::vector<Eigen::Vector2f> projected;
+  void markTiles(const float* cameraPositions, size_t vertexCount, const uint32_t* triangles, size_t count,
+                 std::vector<uint8_t>& tiles) {
     const PinholeCamera& cam = s.camera;
+    projected.resize(vertexCount);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, vertexCount, 4096), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t v = r.begin(); v < r.end(); ++v) {
+        const float* p = &cameraPositions[3 * v];
+        projected[v] = p[2] > 1.0f ? cam.project(Eigen::Vector3f(p[0], p[1], p[2]))
+                                   : Eigen::Vector2f::Constant(std::numeric_limits<float>::quiet_NaN());
+      }
+    });
     const int tilesX = (cam.width + kTile - 1) / kTile, tilesY = (cam.height + kTile - 1) / kTile;
     // Embree's hit may fall a rounding error outside the projected box.
     constexpr float kMargin = 0.5f;
@@ -172,12 +183,11 @@ struct Renderer::Impl {
         float minX = std::numeric_limits<float>::infinity(), maxX = -minX, minY = minX, maxY = -minX;
         int behind = 0;
         for (int k = 0; k < 3; ++k) {
-          const float* p = &cameraPositions[3 * size_t(triangles[3 * t + size_t(k)])];
-          if (!(p[2] > 1.0f)) {
+          const Eigen::Vector2f& q = projected[triangles[3 * t + size_t(k)]];
+          if (std::isnan(q.x())) {
             ++behind;
             continue;
           }
-          const Eigen::Vector2f q = cam.project(Eigen::Vector3f(p[0], p[1], p[2]));
           minX = std::min(minX, q.x()), maxX = std::max(maxX, q.x());
           minY = std::min(minY, q.y()), maxY = std::max(maxY, q.y());
         }
@@ -573,6 +583,7 @@ struct Renderer::Impl {
           }
           rgb[u] += color[l];
           ++hits[u];
+          if (aovs == kAovNone) continue;
           depth[u] += surf[l].position.z();
           nrm[u] += surf[l].normal;
           alb[u] += surf[l].albedo;
@@ -654,7 +665,7 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   d.tileCount = size_t((cam.width + kTile - 1) / kTile) * size_t((cam.height + kTile - 1) / kTile);
   d.propTiles.assign(d.tileCount, 0);
   d.arena->execute([&] {
-    for (const StaticMesh& p : d.props) d.markTiles(p.positions.data(), p.triangles.data(), p.triangles.size() / 3, d.propTiles);
+    for (const StaticMesh& p : d.props) d.markTiles(p.positions.data(), (p.positions.size() - 4) / 3, p.triangles.data(), p.triangles.size() / 3, d.propTiles);
   });
 }
 
@@ -677,7 +688,7 @@ void Renderer::setHead(const float* modelPositions, const Eigen::Affine3f& model
     rtcCommitGeometry(d.head);
     rtcCommitScene(d.scene);
     d.occupied = d.propTiles;
-    d.markTiles(d.positions.data(), d.mesh.triangles.data(), d.mesh.triangles.size() / 3, d.occupied);
+    d.markTiles(d.positions.data(), n, d.mesh.triangles.data(), d.mesh.triangles.size() / 3, d.occupied);
   });
   d.headSet = true;
 }
