@@ -1,5 +1,7 @@
 // vid2vid's speed: inference frames/s of the default generator (temporal,
-// vid2vid.h's Vid2VidConfig) at 256x256 and 512x512, beside the renderer's
+// vid2vid.h's Vid2VidConfig) at 256x256 and 512x512 (and of the network
+// module's own forward on the same frames, with how far their frames
+// differ), beside the renderer's
 // frames/s on the same frames in the same run (synth's default 4 samples per
 // pixel; the ratio is what --vid2vid adds to synth), and the time of a
 // training iteration (batch 2, generator + 3 discriminators, forward and
@@ -90,10 +92,14 @@ int run(int argc, char** argv) {
 
   for (int size : {256, 512}) {
     HeadVideo head({"", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size)}, "", threads});
-    Vid2VidGenerator g(t.output);
+    Vid2VidGenerator g(t.output), module(t.output);
+    module.useModuleForward(true);  // the network module's own forward, to compare
     g.check(size, size);
-    std::vector<uint8_t> out;
-    double render = 0, generate = 0;
+    module.check(size, size);
+    std::vector<uint8_t> out, moduleOut;
+    double render = 0, generate = 0, moduleGenerate = 0;
+    int maxDifference = 0;
+    size_t differing = 0;
     for (int f = 0; f < frames; ++f) {
       HeadPose pose = head.restPose();
       pose.yaw = 0.2f * std::sin(0.1f * float(f));
@@ -104,10 +110,22 @@ int run(int argc, char** argv) {
       const auto g0 = std::chrono::steady_clock::now();
       g.next(rgb, size, size, out);
       generate += secondsSince(g0);
+      const auto m0 = std::chrono::steady_clock::now();
+      module.next(rgb, size, size, moduleOut);
+      moduleGenerate += secondsSince(m0);
+      for (size_t i = 0; i < out.size(); ++i) {
+        const int d = std::abs(int(out[i]) - int(moduleOut[i]));
+        maxDifference = std::max(maxDifference, d);
+        differing += d != 0;
+      }
     }
     std::printf("  %dx%d: generator %.1f frames/s (%.0f ms), renderer (4 spp) %.1f frames/s; ratio generator/renderer "
                 "time %.2f\n",
                 size, size, frames / generate, 1000 * generate / frames, frames / render, generate / render);
+    std::printf("    the module's own forward (Vid2VidGenerator::useModuleForward) %.1f frames/s (%.0f ms); its frames "
+                "and the generator's differ by at most %d levels, in %.4f%% of the bytes\n",
+                frames / moduleGenerate, 1000 * moduleGenerate / frames, maxDifference,
+                100.0 * double(differing) / double(out.size() * size_t(frames)));
   }
   return 0;
 }

@@ -137,6 +137,50 @@ TEST(Vid2VidTraining, DeterministicResumesAndLearns) {
   EXPECT_EQ(g.info().trainedWidth, 16);
 }
 
+// posetalk's models run a hand-scheduled forward (vid2vid.cpp's
+// FastGenerator): its frames are the network module's own, within float
+// rounding (a level of 8 bits in a few pixels), through a sequence (each
+// frame made from the last), for the shipped temporal and per-frame
+// generators and a toy one of another shape (1 downsampling, width 4).
+TEST(Vid2VidGenerator, TheHandScheduledForwardMakesTheModulesFrames) {
+  test::ScratchDir dir;
+  trainVid2Vid(toyOptions(dir / "toy.v2v", 2), toyData(1, 3), {});
+  const std::string models = std::string(POSETALK_SOURCE_DIR) + "/models/";
+  struct Case {
+    std::string model;
+    int size, frames;
+  };
+  for (const Case& c : {Case{models + "vid2vid-ada.v2v", 256, 3}, Case{models + "vid2vid-ada.v2v", 64, 12},
+                        Case{models + "vid2vid-ada-per-frame.v2v", 64, 4}, Case{dir / "toy.v2v", 16, 6}}) {
+    Vid2VidGenerator fast(c.model), module(c.model);
+    module.useModuleForward(true);
+    fast.check(c.size, c.size);
+    module.check(c.size, c.size);
+    std::vector<uint8_t> frame(size_t(c.size) * size_t(c.size) * 3), a, b;
+    int worst = 0;
+    size_t differing = 0;
+    for (int f = 0; f < c.frames; ++f) {
+      for (int y = 0; y < c.size; ++y) {  // a moving, noisy pattern
+        for (int x = 0; x < c.size; ++x) {
+          for (int k = 0; k < 3; ++k) {
+            const double v = 128 + 100 * std::sin(0.2 * (x + 2 * f) * 64 / c.size + 0.3 * y * (k + 1) * 64 / c.size);
+            frame[(size_t(y) * size_t(c.size) + size_t(x)) * 3 + size_t(k)] = uint8_t(v + double((x * 7 + y * 13 + f) % 9));
+          }
+        }
+      }
+      fast.next(frame.data(), c.size, c.size, a);
+      module.next(frame.data(), c.size, c.size, b);
+      ASSERT_EQ(a.size(), b.size());
+      for (size_t i = 0; i < a.size(); ++i) {
+        worst = std::max(worst, std::abs(int(a[i]) - int(b[i])));
+        differing += a[i] != b[i];
+      }
+    }
+    EXPECT_LE(worst, 1) << c.model << " at " << c.size;
+    EXPECT_LT(double(differing), 1e-3 * double(c.frames) * double(a.size())) << c.model << " at " << c.size;
+  }
+}
+
 TEST(Vid2VidGenerator, BadFilesAndSizesAreClearErrors) {
   test::ScratchDir dir;
   auto message = [](const std::string& path) {

@@ -384,6 +384,356 @@ void trainVid2Vid(const Vid2VidTrainOptions& o, const Vid2VidData& data,
   std::filesystem::remove(ckptPath, ec);
 }
 
+// --- fast inference ----------------------------------------------------------------
+
+namespace {
+
+// The native generator's forward for one frame, scheduled by hand: the same
+// layers and weights as GeneratorImpl::forward, within float rounding (the
+// images within a level of 8 bits; tests/vid2vid_test.cpp compares them), at
+// about half the time (bench/bench_vid2vid.cpp). What it saves, measured at
+// 256x256 on one thread:
+//   - every buffer is allocated once per frame size; the input is converted
+//     from RGB8 straight into the first convolution's padded buffer, and the
+//     output from the last convolution's straight to RGB8;
+//   - reflection padding (ATen's costs a pass as long as an instance norm)
+//     is a row copy into a padded buffer, made by the pass that normalizes;
+//   - instance norm, ReLU and the residual sums are one pass per channel;
+//   - each transposed convolution (stride 2) is the equivalent convolution
+//     with 2x2 kernels making the four output phases as channels (oneDNN's
+//     fast path; LibTorch's transposed convolution is slower, and its bytes
+//     depend on the thread count);
+//   - the last 7x7 convolution to 3 channels (oneDNN is slow with so few
+//     outputs) runs on its input rearranged in 4x4 blocks ("space to
+//     depth"): a 3x3 convolution from 16x the channels to 48 outputs, the
+//     4x4 pixels of each of the 3 output channels, the same products.
+// Every convolution is oneDNN's through at::conv2d, whose forward keeps each
+// output's sum in one thread; the passes here do each channel in one thread.
+// So the bytes do not depend on the number of threads.
+class FastGenerator {
+ public:
+  // Whether the configuration and frame size fit this schedule.
+  static bool fits(const Vid2VidConfig& c, int width, int height) {
+    return c.downsampling >= 1 && width % 4 == 0 && height % 4 == 0 && width % (1 << c.downsampling) == 0 &&
+           height % (1 << c.downsampling) == 0 && (width >> c.downsampling) >= 2 && (height >> c.downsampling) >= 2;
+  }
+
+  FastGenerator(GeneratorImpl& g, const Vid2VidConfig& c, int width, int height)
+      : config_(c), width_(width), height_(height) {
+    torch::NoGradGuard noGrad;
+    std::vector<std::shared_ptr<nn::Module>> layers = g.net->children();
+    size_t k = 0;
+    auto convAt = [&](std::shared_ptr<nn::Module> m) -> Conv {
+      auto* conv = m->as<nn::Conv2dImpl>();
+      if (!conv) fail("vid2vid: unexpected generator layer {}", m->name());
+      return {conv->weight.detach().contiguous(), conv->bias.detach().contiguous()};
+    };
+    first_ = convAt(layers[k]), k += 3;
+    for (int i = 0; i < c.downsampling; ++i) down_.push_back(convAt(layers[k])), k += 3;
+    for (int i = 0; i < c.residualBlocks; ++i, ++k) {
+      auto* block = layers[k]->as<ResidualBlockImpl>();
+      if (!block) fail("vid2vid: unexpected generator layer {}", layers[k]->name());
+      const auto body = block->body->children();
+      residual_.push_back({convAt(body[0]), convAt(body[3])});
+    }
+    for (int i = 0; i < c.downsampling; ++i, k += 3) {
+      auto* t = layers[k]->as<nn::ConvTranspose2dImpl>();
+      if (!t) fail("vid2vid: unexpected generator layer {}", layers[k]->name());
+      up_.push_back(phaseConvolution(t->weight.detach(), t->bias.detach()));
+    }
+    last_ = blockConvolution(convAt(layers[k]));
+
+    // The buffers: [1, C, H, W] tensors, written in place frame after frame.
+    const int64_t inputs = c.temporal ? 9 : 3, w0 = c.width;
+    input_ = torch::zeros({1, inputs, height + 6, width + 6});
+    int64_t ch = w0, h = height, w = width;
+    for (int i = 0; i < c.downsampling; ++i) {
+      downInput_.push_back(torch::empty({1, ch, h, w}));  // zero padding: the convolution's own
+      ch *= 2, h /= 2, w /= 2;
+    }
+    stream_ = torch::empty({1, ch, h, w});
+    if (c.residualBlocks > 0) {
+      paddedStream_ = torch::empty({1, ch, h + 2, w + 2});
+      paddedInner_ = torch::empty({1, ch, h + 2, w + 2});
+    }
+    for (int i = 0; i < c.downsampling; ++i) {
+      upInput_.push_back(torch::zeros({1, ch, h + 1, w + 1}));  // a zero row and column after the frame
+      ch /= 2, h *= 2, w *= 2;
+    }
+    lastInput_ = torch::zeros({1, ch * 16, (height + 8) / 4, (width + 8) / 4});
+    output_ = torch::empty({3, int64_t(height) * width});
+  }
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+  // A new sequence: the previous rendering and frame are zeros.
+  void reset() {
+    if (config_.temporal) input_.slice(1, 3, 9).zero_();
+  }
+
+  void next(const uint8_t* rgb, std::vector<uint8_t>& out) {
+    torch::NoGradGuard noGrad;
+    const int64_t H = height_, W = width_, plane = (H + 6) * (W + 6);
+    float* in = input_.data_ptr<float>();
+    // The previous rendering moves to channels 3-5 (6-8 hold the previous frame).
+    if (config_.temporal) std::copy_n(in, 3 * plane, in + 3 * plane);
+    {
+      std::vector<float>& dense = scratch(size_t(H * W));
+      for (int c = 0; c < 3; ++c) {
+        for (int64_t i = 0; i < H * W; ++i) dense[size_t(i)] = float(rgb[3 * i + c]) / 127.5f - 1.0f;
+        reflectPad(dense.data(), H, W, 3, in + c * plane);
+      }
+    }
+    // 7x7, then the strided 3x3 convolutions; each normalized (+ ReLU) into the next one's input.
+    torch::Tensor x = at::conv2d(input_, first_.weight, first_.bias);
+    for (size_t i = 0; i < down_.size(); ++i) {
+      normalize(x, true, downInput_[i]);
+      x = at::conv2d(downInput_[i], down_[i].weight, down_[i].bias, {2, 2}, {1, 1});
+    }
+    // The residual blocks: the stream, and its reflection-padded copy.
+    const bool blocks = !residual_.empty();
+    normalize(x, true, stream_, blocks ? &paddedStream_ : nullptr, blocks ? nullptr : &upInput_[0]);
+    for (size_t b = 0; b < residual_.size(); ++b) {
+      torch::Tensor t = at::conv2d(paddedStream_, residual_[b].first.weight, residual_[b].first.bias);
+      normalize(t, true, torch::Tensor(), &paddedInner_);
+      t = at::conv2d(paddedInner_, residual_[b].second.weight, residual_[b].second.bias);
+      const bool last = b + 1 == residual_.size();
+      addNormalized(t, stream_, last ? nullptr : &paddedStream_, last ? &upInput_[0] : nullptr);
+    }
+    // Upsampling: the four phases as channels, normalized together.
+    for (size_t i = 0; i < up_.size(); ++i) {
+      torch::Tensor y = at::conv2d(upInput_[i], up_[i].weight, up_[i].bias);
+      interleavePhases(y, i + 1 < up_.size() ? &upInput_[i + 1] : nullptr);
+    }
+    // The last convolution, its 4x4 blocks back to pixels, tanh.
+    torch::Tensor y = at::conv2d(lastInput_, last_.weight, last_.bias);
+    y.tanh_();
+    const float* yp = y.data_ptr<float>();
+    float* o = output_.data_ptr<float>();
+    const int64_t bh = H / 4, bw = W / 4;
+    for (int c = 0; c < 3; ++c) {
+      for (int64_t r = 0; r < H; ++r) {
+        for (int64_t x0 = 0; x0 < W; ++x0) {
+          const float v = yp[((c * 16 + (r & 3) * 4 + (x0 & 3)) * bh + (r >> 2)) * bw + (x0 >> 2)];
+          o[c * H * W + r * W + x0] = std::clamp(v, -1.0f, 1.0f);
+        }
+      }
+      if (config_.temporal) reflectPad(o + c * H * W, H, W, 3, in + (6 + c) * plane);
+    }
+    out.resize(size_t(H * W * 3));
+    for (int64_t i = 0; i < H * W; ++i) {
+      for (int c = 0; c < 3; ++c) {
+        out[size_t(3 * i + c)] =
+            uint8_t(std::clamp(std::nearbyint((o[c * H * W + i] + 1.0f) * 127.5f), 0.0f, 255.0f));
+      }
+    }
+  }
+
+ private:
+  struct Conv {
+    torch::Tensor weight, bias;
+  };
+
+  // ConvTranspose2d(C, C/2, 3, stride 2, padding 1, output padding 1) as a
+  // 2x2 convolution over the input with a zero row and column after it:
+  // output channel 4o + 2a + c is the transposed one's channel o at pixels
+  // (2i + a, 2j + c).
+  static Conv phaseConvolution(const torch::Tensor& w, const torch::Tensor& b) {
+    const int64_t in = w.size(0), out = w.size(1);
+    torch::Tensor k = torch::zeros({out, 2, 2, in, 2, 2});
+    for (int a = 0; a < 2; ++a) {
+      for (int c = 0; c < 2; ++c) {
+        for (int ky = 0; ky < 3; ++ky) {
+          for (int kx = 0; kx < 3; ++kx) {
+            const int dy = a + 1 - ky, dx = c + 1 - kx;  // twice the input offset
+            if (dy < 0 || dx < 0 || dy % 2 || dx % 2) continue;
+            k.select(1, a).select(1, c).select(2, dy / 2).select(2, dx / 2).copy_(w.select(2, ky).select(2, kx).t());
+          }
+        }
+      }
+    }
+    return {k.reshape({out * 4, in, 2, 2}).contiguous(), b.repeat_interleave(4).contiguous()};
+  }
+
+  // The 7x7 convolution to 3 channels over 4x4 blocks of its reflection-
+  // padded input (channel 16ci + 4sy + sx of a block is pixel (sy, sx) of
+  // channel ci): a 3x3 convolution whose output channel 16o + 4ry + rx is
+  // channel o at pixel (ry, rx) of each block.
+  static Conv blockConvolution(const Conv& c) {
+    const torch::Tensor w = c.weight.contiguous();
+    const int64_t out = w.size(0), in = w.size(1);
+    torch::Tensor k = torch::zeros({out, 4, 4, in, 4, 4, 3, 3});  // [o, ry, rx, ci, sy, sx, by, bx]
+    auto ka = k.accessor<float, 8>();
+    auto wa = w.accessor<float, 4>();
+    for (int64_t o = 0; o < out; ++o) {
+      for (int ry = 0; ry < 4; ++ry) {
+        for (int rx = 0; rx < 4; ++rx) {
+          for (int64_t ci = 0; ci < in; ++ci) {
+            for (int ky = 0; ky < 7; ++ky) {
+              for (int kx = 0; kx < 7; ++kx) {
+                const int py = ry + ky, px = rx + kx;
+                ka[o][ry][rx][ci][py % 4][px % 4][py / 4][px / 4] = wa[o][ci][ky][kx];
+              }
+            }
+          }
+        }
+      }
+    }
+    return {k.reshape({out * 16, in * 16, 3, 3}).contiguous(), c.bias.repeat_interleave(16).contiguous()};
+  }
+
+  std::vector<float>& scratch(size_t n) {
+    if (scratch_.size() < n) scratch_.resize(n);
+    return scratch_;
+  }
+
+  static int64_t reflect(int64_t i, int64_t n) { return i < 0 ? -i : i >= n ? 2 * (n - 1) - i : i; }
+
+  // A [h, w] plane into a [h + 2p, w + 2p] one, reflected at the edges.
+  static void reflectPad(const float* src, int64_t h, int64_t w, int64_t p, float* dst) {
+    const int64_t pw = w + 2 * p;
+    for (int64_t r = 0; r < h + 2 * p; ++r) {
+      const float* s = src + reflect(r - p, h) * w;
+      float* d = dst + r * pw;
+      for (int64_t i = 0; i < p; ++i) d[i] = s[p - i], d[p + w + i] = s[w - 2 - i];
+      std::copy_n(s, w, d + p);
+    }
+  }
+
+  // A [h, w] plane into the top left of a [h + 1, w + 1] one (the rest stays zero).
+  static void cornerCopy(const float* src, int64_t h, int64_t w, float* dst) {
+    for (int64_t r = 0; r < h; ++r) std::copy_n(src + r * w, w, dst + r * (w + 1));
+  }
+
+  // Instance norm's mean and 1/sqrt(variance + eps) of n values (biased
+  // variance, two passes, as ATen's).
+  static std::pair<float, float> moments(const float* const* planes, int count, int64_t n) {
+    double sum = 0;
+    for (int k = 0; k < count; ++k) sum += laneSum(planes[k], n, 0.0f);
+    const double total = double(n) * count, mean = sum / total;
+    double squares = 0;
+    for (int k = 0; k < count; ++k) squares += laneSum(planes[k], n, float(mean), true);
+    return {float(mean), float(1.0 / std::sqrt(squares / total + 1e-5))};
+  }
+
+  // The sum of x (or of (x - m)^2), in 16 float lanes per row of 256 and
+  // double between: a fixed order, and close to the exact sum.
+  static double laneSum(const float* x, int64_t n, float m, bool squares = false) {
+    double total = 0;
+    for (int64_t start = 0; start < n; start += 256) {
+      const int64_t end = std::min(n, start + 256);
+      float lane[16] = {};
+      int64_t i = start;
+      for (; i + 16 <= end; i += 16) {
+        for (int l = 0; l < 16; ++l) {
+          const float d = x[i + l] - m;
+          lane[l] += squares ? d * d : d;
+        }
+      }
+      for (; i < end; ++i) {
+        const float d = x[i] - m;
+        lane[0] += squares ? d * d : d;
+      }
+      double s = 0;
+      for (float v : lane) s += double(v);
+      total += s;
+    }
+    return squares ? total : total + double(m) * double(n);
+  }
+
+  // Instance norm (+ ReLU) of a [1, C, h, w] convolution output, in place,
+  // then copied to `dense` ([1, C, h, w]), `padded` (reflection, 1 pixel)
+  // and/or `corner` ([1, C, h + 1, w + 1]), those given.
+  static void normalize(torch::Tensor& x, bool relu, const torch::Tensor& dense, torch::Tensor* padded = nullptr,
+                        torch::Tensor* corner = nullptr) {
+    x = x.contiguous();
+    const int64_t channels = x.size(1), h = x.size(2), w = x.size(3), n = h * w;
+    float* xp = x.data_ptr<float>();
+    at::parallel_for(0, channels, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t c = begin; c < end; ++c) {
+        float* p = xp + c * n;
+        const auto [mean, rstd] = moments(&p, 1, n);
+        if (relu) {
+          for (int64_t i = 0; i < n; ++i) p[i] = std::max((p[i] - mean) * rstd, 0.0f);
+        } else {
+          for (int64_t i = 0; i < n; ++i) p[i] = (p[i] - mean) * rstd;
+        }
+        if (dense.defined()) std::copy_n(p, n, dense.data_ptr<float>() + c * n);
+        if (padded) reflectPad(p, h, w, 1, padded->data_ptr<float>() + c * (h + 2) * (w + 2));
+        if (corner) cornerCopy(p, h, w, corner->data_ptr<float>() + c * (h + 1) * (w + 1));
+      }
+    });
+  }
+
+  // A residual block's end: stream += instance norm of t; then the stream
+  // copied as normalize() copies.
+  static void addNormalized(torch::Tensor& t, torch::Tensor& stream, torch::Tensor* padded, torch::Tensor* corner) {
+    t = t.contiguous();
+    const int64_t channels = t.size(1), h = t.size(2), w = t.size(3), n = h * w;
+    float* tp = t.data_ptr<float>();
+    float* sp = stream.data_ptr<float>();
+    at::parallel_for(0, channels, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t c = begin; c < end; ++c) {
+        const float* p = tp + c * n;
+        float* s = sp + c * n;
+        const auto [mean, rstd] = moments(&p, 1, n);
+        for (int64_t i = 0; i < n; ++i) s[i] += (p[i] - mean) * rstd;
+        if (padded) reflectPad(s, h, w, 1, padded->data_ptr<float>() + c * (h + 2) * (w + 2));
+        if (corner) cornerCopy(s, h, w, corner->data_ptr<float>() + c * (h + 1) * (w + 1));
+      }
+    });
+  }
+
+  // A phase convolution's output [1, 4C, h, w]: instance norm + ReLU over
+  // each channel's four phases, then its pixels interleaved into the next
+  // upsampling's input ([1, C, 2h + 1, 2w + 1]) or, after the last, into the
+  // last convolution's blocks.
+  void interleavePhases(torch::Tensor& y, torch::Tensor* nextUp) {
+    y = y.contiguous();
+    const int64_t channels = y.size(1) / 4, h = y.size(2), w = y.size(3), n = h * w;
+    float* yp = y.data_ptr<float>();
+    at::parallel_for(0, channels, 1, [&](int64_t begin, int64_t end) {
+      for (int64_t c = begin; c < end; ++c) {
+        float* phase[4] = {yp + 4 * c * n, yp + (4 * c + 1) * n, yp + (4 * c + 2) * n, yp + (4 * c + 3) * n};
+        const auto [mean, rstd] = moments(phase, 4, n);
+        for (float* p : phase) {
+          for (int64_t i = 0; i < n; ++i) p[i] = std::max((p[i] - mean) * rstd, 0.0f);
+        }
+        const int64_t H = 2 * h, W = 2 * w;
+        auto at = [&](int64_t r, int64_t x) { return phase[(r & 1) * 2 + (x & 1)][(r >> 1) * w + (x >> 1)]; };
+        if (nextUp) {
+          float* d = nextUp->data_ptr<float>() + c * (H + 1) * (W + 1);
+          for (int64_t r = 0; r < H; ++r) {
+            for (int64_t x = 0; x < W; ++x) d[r * (W + 1) + x] = at(r, x);
+          }
+          continue;
+        }
+        // Blocks of the frame reflection-padded by 3: pixel (py, px) of the
+        // padded frame is pixel (py % 4, px % 4) of block (py / 4, px / 4).
+        const int64_t bh = lastInput_.size(2), bw = lastInput_.size(3);
+        float* d = lastInput_.data_ptr<float>() + c * 16 * bh * bw;
+        for (int64_t py = 0; py < H + 6; ++py) {
+          const int64_t r = reflect(py - 3, H);
+          float* row = d + (py & 3) * 4 * bh * bw + (py >> 2) * bw;
+          for (int64_t px = 0; px < W + 6; ++px) row[(px & 3) * bh * bw + (px >> 2)] = at(r, reflect(px - 3, W));
+        }
+      }
+    });
+  }
+
+  Vid2VidConfig config_;
+  int width_, height_;
+  Conv first_, last_;
+  std::vector<Conv> down_, up_;
+  std::vector<std::pair<Conv, Conv>> residual_;
+  torch::Tensor input_, stream_, paddedStream_, paddedInner_, lastInput_, output_;
+  std::vector<torch::Tensor> downInput_, upInput_;
+  std::vector<float> scratch_;
+};
+
+}  // namespace
+
 // --- inference -------------------------------------------------------------------
 
 struct Vid2VidGenerator::Impl {
@@ -392,13 +742,28 @@ struct Vid2VidGenerator::Impl {
   Generator native{nullptr};
   torch::jit::Module script;
   torch::Tensor previousRender, previousOutput;  // [1, 3, H, W]
+  std::unique_ptr<FastGenerator> fast;  // native models, for the frame size it was made for
+  bool moduleForward = false;
 
-  torch::Tensor run(const torch::Tensor& render) {
+  static void oneThread() {
     // Inference on one thread: the same bytes whatever --threads says. Set
     // here, not once at load: OpenMP's thread count belongs to the calling
     // thread, and synth's frames may come through another thread than the
     // one that loaded the model (set once, --threads 1 and 2 differed).
     if (at::get_num_threads() != 1) at::set_num_threads(1);  // a call costs even without a change
+  }
+
+  // The hand-scheduled generator for frames of this size, if it fits them.
+  FastGenerator* fastFor(int width, int height) {
+    if (info.torchScript || moduleForward || !FastGenerator::fits(info.config, width, height)) return nullptr;
+    if (!fast || fast->width() != width || fast->height() != height) {
+      fast = std::make_unique<FastGenerator>(*native, info.config, width, height);
+    }
+    return fast.get();
+  }
+
+  torch::Tensor run(const torch::Tensor& render) {
+    oneThread();
     if (!previousRender.defined() || previousRender.sizes() != render.sizes()) {
       previousRender = torch::zeros_like(render), previousOutput = torch::zeros_like(render);
     }
@@ -486,12 +851,25 @@ void Vid2VidGenerator::check(int width, int height) {
 void Vid2VidGenerator::next(const uint8_t* render, int width, int height, std::vector<uint8_t>& out) {
   torch::NoGradGuard noGrad;
   try {
+    if (FastGenerator* fast = impl_->fastFor(width, height)) {
+      Impl::oneThread();
+      fast->next(render, out);
+      return;
+    }
     toRgb8(impl_->run(toTensor(render, width, height).unsqueeze(0))[0], out);
   } catch (const c10::Error& e) {
     fail("{}: {}", impl_->path, firstLine(e.what_without_backtrace()));
   }
 }
 
-void Vid2VidGenerator::reset() { impl_->previousRender = torch::Tensor(), impl_->previousOutput = torch::Tensor(); }
+void Vid2VidGenerator::reset() {
+  impl_->previousRender = torch::Tensor(), impl_->previousOutput = torch::Tensor();
+  if (impl_->fast) impl_->fast->reset();
+}
+
+void Vid2VidGenerator::useModuleForward(bool on) {
+  impl_->moduleForward = on;
+  reset();
+}
 
 }  // namespace posetalk

@@ -117,6 +117,11 @@ class Vid2VidGenerator {
   // The next frame of the sequence: `render` (RGB8) in, `out` (RGB8) out.
   void next(const uint8_t* render, int width, int height, std::vector<uint8_t>& out);
   void reset();  // a new sequence starts
+  // posetalk's models run a hand-scheduled forward (the same layers and
+  // weights, within float rounding; vid2vid.cpp's FastGenerator); this runs
+  // the network module's own forward instead, for tests and benchmarks to
+  // compare. A new sequence starts.
+  void useModuleForward(bool on);
 
  private:
   struct Impl;
