@@ -143,7 +143,7 @@ int main(int argc, char** argv) {
     int spp;
     double contrast;  // adaptive_contrast; 0: uniform
   };
-  const RenderSettings defaults = loadScene("", {}).render;  // the default scene's: 9 spp, adaptive 0.2
+  const RenderSettings defaults = loadScene("", {}).render;  // the default scene's: 9 spp, adaptive 0.3
   std::vector<Setting> settings = {{1, 0}, {4, 0}, {defaults.samplesPerPixel, defaults.adaptiveContrast}};
   for (double c : contrasts) settings.push_back({extraSpp, c});
   double raw = 0, uniform4 = 0;

@@ -27,7 +27,7 @@ const char* kDefaultScene = R"json({
     "frame_height_mm": 390     , "//2": "height of the view at the head; or fov_deg, or focal_px"
   },
   "samples": 9,                "//3": "samples per pixel (stratified 3x3) where the image has an edge",
-  "adaptive_contrast": 0.2,    "//3a": "edge: a 3x3 luminance span above this (display-referred) in a 1-sample pass, or the silhouette; 0: samples everywhere",
+  "adaptive_contrast": 0.3,    "//3a": "edge: a 3x3 luminance span above this (display-referred) in a 1-sample pass, or the silhouette; 0: samples everywhere",
   "seed": 0,
   "animated_seed": true,       "//3b": "false: the same sample pattern every frame (no noise that moves)",
   "background": [0.06, 0.07, 0.09],

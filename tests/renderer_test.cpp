@@ -376,7 +376,7 @@ TEST(Scene, DefaultsAndOverridesApply) {
   Scene def = loadScene("");
   EXPECT_EQ(def.render.camera.width, 512);
   EXPECT_EQ(def.render.samplesPerPixel, 9);
-  EXPECT_FLOAT_EQ(def.render.adaptiveContrast, 0.2f);
+  EXPECT_FLOAT_EQ(def.render.adaptiveContrast, 0.3f);
   EXPECT_EQ(def.model, "builtin");
   EXPECT_TRUE(def.render.animatedSeed);
   Scene s = loadScene("", {"camera.width=200", "samples=9", "lights.directional=[]", "backdrop.enabled=true",
