@@ -1,7 +1,7 @@
 // vid2vid's speed: inference frames/s of the default generator (temporal,
-// vid2vid.h's Vid2VidConfig) at 256x256 and 512x512 (and of the network
-// module's own forward on the same frames, with how far their frames
-// differ), beside the renderer's
+// vid2vid.h's Vid2VidConfig) at 256x256 and 512x512 on one thread and on
+// two (and of the network module's own forward on the same frames, with how
+// far their frames differ), beside the renderer's
 // frames/s on the same frames in the same run (synth's default 4 samples per
 // pixel; the ratio is what --vid2vid adds to synth), and the time of a
 // training iteration (batch 2, generator + 3 discriminators, forward and
@@ -92,12 +92,14 @@ int run(int argc, char** argv) {
 
   for (int size : {256, 512}) {
     HeadVideo head({"", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size)}, "", threads});
-    Vid2VidGenerator g(t.output), module(t.output);
+    Vid2VidGenerator g(t.output), two(t.output, 2), module(t.output);
     module.useModuleForward(true);  // the network module's own forward, to compare
     g.check(size, size);
+    two.check(size, size);
     module.check(size, size);
-    std::vector<uint8_t> out, moduleOut;
-    double render = 0, generate = 0, moduleGenerate = 0;
+    std::vector<uint8_t> out, twoOut, moduleOut;
+    double render = 0, generate = 0, twoGenerate = 0, moduleGenerate = 0;
+    bool sameBytes = true;
     int maxDifference = 0;
     size_t differing = 0;
     for (int f = 0; f < frames; ++f) {
@@ -110,6 +112,10 @@ int run(int argc, char** argv) {
       const auto g0 = std::chrono::steady_clock::now();
       g.next(rgb, size, size, out);
       generate += secondsSince(g0);
+      const auto t0 = std::chrono::steady_clock::now();
+      two.next(rgb, size, size, twoOut);
+      twoGenerate += secondsSince(t0);
+      sameBytes = sameBytes && twoOut == out;
       const auto m0 = std::chrono::steady_clock::now();
       module.next(rgb, size, size, moduleOut);
       moduleGenerate += secondsSince(m0);
@@ -122,6 +128,8 @@ int run(int argc, char** argv) {
     std::printf("  %dx%d: generator %.1f frames/s (%.0f ms), renderer (4 spp) %.1f frames/s; ratio generator/renderer "
                 "time %.2f\n",
                 size, size, frames / generate, 1000 * generate / frames, frames / render, generate / render);
+    std::printf("    on 2 threads %.1f frames/s (%.0f ms), %s bytes as on one\n", frames / twoGenerate,
+                1000 * twoGenerate / frames, sameBytes ? "the same" : "NOT THE SAME");
     std::printf("    the module's own forward (Vid2VidGenerator::useModuleForward) %.1f frames/s (%.0f ms); its frames "
                 "and the generator's differ by at most %d levels, in %.4f%% of the bytes\n",
                 frames / moduleGenerate, 1000 * moduleGenerate / frames, maxDifference,

@@ -141,7 +141,8 @@ TEST(Vid2VidTraining, DeterministicResumesAndLearns) {
 // FastGenerator): its frames are the network module's own, within float
 // rounding (a level of 8 bits in a few pixels), through a sequence (each
 // frame made from the last), for the shipped temporal and per-frame
-// generators and a toy one of another shape (1 downsampling, width 4).
+// generators and a toy one of another shape (1 downsampling, width 4); and
+// on two threads, the same bytes as on one.
 TEST(Vid2VidGenerator, TheHandScheduledForwardMakesTheModulesFrames) {
   test::ScratchDir dir;
   trainVid2Vid(toyOptions(dir / "toy.v2v", 2), toyData(1, 3), {});
@@ -151,12 +152,14 @@ TEST(Vid2VidGenerator, TheHandScheduledForwardMakesTheModulesFrames) {
     int size, frames;
   };
   for (const Case& c : {Case{models + "vid2vid-ada.v2v", 256, 3}, Case{models + "vid2vid-ada.v2v", 64, 12},
+                        Case{models + "vid2vid-ada.v2v", 36, 3},  // 9 rows of 4x4 blocks: the last convolution uncut
                         Case{models + "vid2vid-ada-per-frame.v2v", 64, 4}, Case{dir / "toy.v2v", 16, 6}}) {
-    Vid2VidGenerator fast(c.model), module(c.model);
+    Vid2VidGenerator fast(c.model), two(c.model, 2), module(c.model);
     module.useModuleForward(true);
     fast.check(c.size, c.size);
+    two.check(c.size, c.size);
     module.check(c.size, c.size);
-    std::vector<uint8_t> frame(size_t(c.size) * size_t(c.size) * 3), a, b;
+    std::vector<uint8_t> frame(size_t(c.size) * size_t(c.size) * 3), a, b, a2;
     int worst = 0;
     size_t differing = 0;
     for (int f = 0; f < c.frames; ++f) {
@@ -170,7 +173,9 @@ TEST(Vid2VidGenerator, TheHandScheduledForwardMakesTheModulesFrames) {
       }
       fast.next(frame.data(), c.size, c.size, a);
       module.next(frame.data(), c.size, c.size, b);
+      two.next(frame.data(), c.size, c.size, a2);
       ASSERT_EQ(a.size(), b.size());
+      ASSERT_EQ(a, a2) << c.model << " at " << c.size << ", frame " << f << ": two threads changed the bytes";
       for (size_t i = 0; i < a.size(); ++i) {
         worst = std::max(worst, std::abs(int(a[i]) - int(b[i])));
         differing += a[i] != b[i];

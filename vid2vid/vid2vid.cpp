@@ -6,8 +6,12 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <condition_variable>
+#include <exception>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <thread>
 
 #include "src/core/torch_support.h"
 #include "src/core/input_file.h"
@@ -407,9 +411,14 @@ namespace {
 //     outputs) runs on its input rearranged in 4x4 blocks ("space to
 //     depth"): a 3x3 convolution from 16x the channels to 48 outputs, the
 //     4x4 pixels of each of the 3 output channels, the same products.
-// Every convolution is oneDNN's through at::conv2d, whose forward keeps each
-// output's sum in one thread; the passes here do each channel in one thread.
-// So the bytes do not depend on the number of threads.
+// Two threads, and the same bytes for one or two: every layer is cut in two
+// halves -- of its output channels, or of its rows for the first and last
+// convolutions (few outputs) -- each half a convolution of its own
+// (oneDNN's, through at::conv2d, on one thread) followed by its channels'
+// normalization pass. The halves are the
+// same computations whichever thread runs them, and on one thread they run
+// one after the other. (oneDNN's own threads may not give the same bytes:
+// at 64x64 two of them differed from one.)
 class FastGenerator {
  public:
   // Whether the configuration and frame size fit this schedule.
@@ -418,7 +427,8 @@ class FastGenerator {
            height % (1 << c.downsampling) == 0 && (width >> c.downsampling) >= 2 && (height >> c.downsampling) >= 2;
   }
 
-  FastGenerator(GeneratorImpl& g, const Vid2VidConfig& c, int width, int height)
+  // `threads` 2 or more (0: all cores) runs the halves on two threads.
+  FastGenerator(GeneratorImpl& g, const Vid2VidConfig& c, int width, int height, int threads)
       : config_(c), width_(width), height_(height) {
     torch::NoGradGuard noGrad;
     std::vector<std::shared_ptr<nn::Module>> layers = g.net->children();
@@ -429,17 +439,17 @@ class FastGenerator {
       return {conv->weight.detach().contiguous(), conv->bias.detach().contiguous()};
     };
     first_ = convAt(layers[k]), k += 3;
-    for (int i = 0; i < c.downsampling; ++i) down_.push_back(convAt(layers[k])), k += 3;
+    for (int i = 0; i < c.downsampling; ++i) down_.push_back(halves(convAt(layers[k]))), k += 3;
     for (int i = 0; i < c.residualBlocks; ++i, ++k) {
       auto* block = layers[k]->as<ResidualBlockImpl>();
       if (!block) fail("vid2vid: unexpected generator layer {}", layers[k]->name());
       const auto body = block->body->children();
-      residual_.push_back({convAt(body[0]), convAt(body[3])});
+      residual_.push_back({halves(convAt(body[0])), halves(convAt(body[3]))});
     }
     for (int i = 0; i < c.downsampling; ++i, k += 3) {
       auto* t = layers[k]->as<nn::ConvTranspose2dImpl>();
       if (!t) fail("vid2vid: unexpected generator layer {}", layers[k]->name());
-      up_.push_back(phaseConvolution(t->weight.detach(), t->bias.detach()));
+      up_.push_back(halves(phaseConvolution(t->weight.detach(), t->bias.detach())));
     }
     last_ = blockConvolution(convAt(layers[k]));
 
@@ -462,7 +472,21 @@ class FastGenerator {
     }
     lastInput_ = torch::zeros({1, ch * 16, (height + 8) / 4, (width + 8) / 4});
     output_ = torch::empty({3, int64_t(height) * width});
+    const int n = threads > 0 ? threads : int(std::thread::hardware_concurrency());
+    if (n >= 2) worker_ = std::thread([this] { work(); });
   }
+
+  ~FastGenerator() {
+    if (!worker_.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      quit_ = true;
+    }
+    wake_.notify_all();
+    worker_.join();
+  }
+  FastGenerator(const FastGenerator&) = delete;
+  FastGenerator& operator=(const FastGenerator&) = delete;
 
   int width() const { return width_; }
   int height() const { return height_; }
@@ -485,42 +509,70 @@ class FastGenerator {
         reflectPad(dense.data(), H, W, 3, in + c * plane);
       }
     }
-    // 7x7, then the strided 3x3 convolutions; each normalized (+ ReLU) into the next one's input.
-    torch::Tensor x = at::conv2d(input_, first_.weight, first_.bias);
-    for (size_t i = 0; i < down_.size(); ++i) {
-      normalize(x, true, downInput_[i]);
-      x = at::conv2d(downInput_[i], down_[i].weight, down_[i].bias, {2, 2}, {1, 1});
-    }
-    // The residual blocks: the stream, and its reflection-padded copy.
+    // 7x7, then the strided 3x3 convolutions; each normalized (+ ReLU) into
+    // the next one's input. Each step below runs its two halves (h = 0, 1),
+    // on two threads or one after the other.
+    // The 7x7 convolution in two halves of its rows.
+    torch::Tensor x[2];
+    both([&](int h) {
+      x[h] = at::conv2d(input_.slice(2, h * H / 2, (h + 1) * H / 2 + 6), first_.weight, first_.bias).contiguous();
+    });
+    const int64_t c0 = x[0].size(1) / 2;
+    both([&](int h) { normalizeHalves(x, h * c0, (h + 1) * c0, downInput_[0]); });
     const bool blocks = !residual_.empty();
-    normalize(x, true, stream_, blocks ? &paddedStream_ : nullptr, blocks ? nullptr : &upInput_[0]);
+    for (size_t i = 0; i < down_.size(); ++i) {
+      both([&](int h) {
+        const torch::Tensor y =
+            at::conv2d(downInput_[i], down_[i][h].weight, down_[i][h].bias, {2, 2}, {1, 1}).contiguous();
+        const int64_t n = y.size(1), offset = h * n;
+        if (i + 1 < down_.size()) {
+          normalize(y, 0, n, offset, true, downInput_[i + 1]);
+        } else {  // the residual blocks' stream, and its reflection-padded copy
+          normalize(y, 0, n, offset, true, stream_, blocks ? &paddedStream_ : nullptr, blocks ? nullptr : &upInput_[0]);
+        }
+      });
+    }
     for (size_t b = 0; b < residual_.size(); ++b) {
-      torch::Tensor t = at::conv2d(paddedStream_, residual_[b].first.weight, residual_[b].first.bias);
-      normalize(t, true, torch::Tensor(), &paddedInner_);
-      t = at::conv2d(paddedInner_, residual_[b].second.weight, residual_[b].second.bias);
+      both([&](int h) {
+        const Conv& c = residual_[b].first[h];
+        const torch::Tensor t = at::conv2d(paddedStream_, c.weight, c.bias).contiguous();
+        normalize(t, 0, t.size(1), h * t.size(1), true, torch::Tensor(), &paddedInner_);
+      });
       const bool last = b + 1 == residual_.size();
-      addNormalized(t, stream_, last ? nullptr : &paddedStream_, last ? &upInput_[0] : nullptr);
+      both([&](int h) {
+        const Conv& c = residual_[b].second[h];
+        const torch::Tensor t = at::conv2d(paddedInner_, c.weight, c.bias).contiguous();
+        addNormalized(t, h * t.size(1), stream_, last ? nullptr : &paddedStream_, last ? &upInput_[0] : nullptr);
+      });
     }
     // Upsampling: the four phases as channels, normalized together.
     for (size_t i = 0; i < up_.size(); ++i) {
-      torch::Tensor y = at::conv2d(upInput_[i], up_[i].weight, up_[i].bias);
-      interleavePhases(y, i + 1 < up_.size() ? &upInput_[i + 1] : nullptr);
+      both([&](int h) {
+        const torch::Tensor y = at::conv2d(upInput_[i], up_[i][h].weight, up_[i][h].bias).contiguous();
+        interleavePhases(y, h * y.size(1) / 4, i + 1 < up_.size() ? &upInput_[i + 1] : nullptr);
+      });
     }
-    // The last convolution, its 4x4 blocks back to pixels, tanh.
-    torch::Tensor y = at::conv2d(lastInput_, last_.weight, last_.bias);
-    y.tanh_();
-    const float* yp = y.data_ptr<float>();
+    // The last convolution (the top and bottom halves of its block rows, if
+    // it has an even number), its 4x4 blocks back to pixels, tanh.
+    const int64_t bh = H / 4, bw = W / 4, split = bh % 2 ? bh : bh / 2;
     float* o = output_.data_ptr<float>();
-    const int64_t bh = H / 4, bw = W / 4;
-    for (int c = 0; c < 3; ++c) {
-      for (int64_t r = 0; r < H; ++r) {
-        for (int64_t x0 = 0; x0 < W; ++x0) {
-          const float v = yp[((c * 16 + (r & 3) * 4 + (x0 & 3)) * bh + (r >> 2)) * bw + (x0 >> 2)];
-          o[c * H * W + r * W + x0] = std::clamp(v, -1.0f, 1.0f);
+    both([&](int h) {
+      const int64_t from = h * split, to = std::min(bh, from + split);
+      if (from >= to) return;
+      torch::Tensor y = at::conv2d(lastInput_.slice(2, from, to + 2), last_.weight, last_.bias).contiguous();
+      y.tanh_();
+      const float* yp = y.data_ptr<float>();
+      const int64_t rows = to - from;
+      for (int c = 0; c < 3; ++c) {
+        for (int64_t r = 4 * from; r < 4 * to; ++r) {
+          for (int64_t x0 = 0; x0 < W; ++x0) {
+            const float v = yp[((c * 16 + (r & 3) * 4 + (x0 & 3)) * rows + (r >> 2) - from) * bw + (x0 >> 2)];
+            o[c * H * W + r * W + x0] = std::clamp(v, -1.0f, 1.0f);
+          }
         }
       }
-      if (config_.temporal) reflectPad(o + c * H * W, H, W, 3, in + (6 + c) * plane);
-    }
+    });
+    for (int c = 0; c < 3 && config_.temporal; ++c) reflectPad(o + c * H * W, H, W, 3, in + (6 + c) * plane);
     out.resize(size_t(H * W * 3));
     for (int64_t i = 0; i < H * W; ++i) {
       for (int c = 0; c < 3; ++c) {
@@ -534,6 +586,62 @@ class FastGenerator {
   struct Conv {
     torch::Tensor weight, bias;
   };
+  using Halves = std::array<Conv, 2>;
+
+  // The first and second half of a convolution's output channels.
+  static Halves halves(const Conv& c) {
+    const int64_t n = c.weight.size(0) / 2;
+    auto half = [&](int64_t from, int64_t to) {
+      return Conv{c.weight.slice(0, from, to).contiguous(), c.bias.slice(0, from, to).contiguous()};
+    };
+    return {half(0, n), half(n, 2 * n)};
+  }
+
+  // step(0) and step(1): on this thread and the worker at once, or one after the other.
+  void both(const std::function<void(int)>& step) {
+    if (!worker_.joinable()) {
+      step(0), step(1);
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job_ = &step, failure_ = nullptr;
+    }
+    wake_.notify_all();
+    std::exception_ptr mine;
+    try {
+      step(0);
+    } catch (...) {
+      mine = std::current_exception();
+    }
+    std::unique_lock<std::mutex> lock(mutex_);
+    done_.wait(lock, [&] { return job_ == nullptr; });
+    if (mine) std::rethrow_exception(mine);
+    if (failure_) std::rethrow_exception(failure_);
+  }
+
+  // The worker thread: the second halves. Its own torch state: no autograd,
+  // one thread for oneDNN (OpenMP's thread count is per thread).
+  void work() {
+    torch::NoGradGuard noGrad;
+    at::set_num_threads(1);
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [&] { return quit_ || job_ != nullptr; });
+      if (quit_) return;
+      const std::function<void(int)>* step = job_;
+      lock.unlock();
+      std::exception_ptr failure;
+      try {
+        (*step)(1);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      lock.lock();
+      failure_ = failure, job_ = nullptr;
+      done_.notify_all();
+    }
+  }
 
   // ConvTranspose2d(C, C/2, 3, stride 2, padding 1, output padding 1) as a
   // 2x2 convolution over the input with a zero row and column after it:
@@ -642,59 +750,73 @@ class FastGenerator {
     return squares ? total : total + double(m) * double(n);
   }
 
-  // Instance norm (+ ReLU) of a [1, C, h, w] convolution output, in place,
-  // then copied to `dense` ([1, C, h, w]), `padded` (reflection, 1 pixel)
-  // and/or `corner` ([1, C, h + 1, w + 1]), those given.
-  static void normalize(torch::Tensor& x, bool relu, const torch::Tensor& dense, torch::Tensor* padded = nullptr,
-                        torch::Tensor* corner = nullptr) {
-    x = x.contiguous();
-    const int64_t channels = x.size(1), h = x.size(2), w = x.size(3), n = h * w;
+  // Instance norm (+ ReLU) of channels [begin, end) of a [1, C, h, w]
+  // contiguous convolution output, in place, then copied to `dense`
+  // ([1, C', h, w]), `padded` (reflection, 1 pixel) and/or `corner`
+  // ([1, C', h + 1, w + 1]), those given, as their channel c + offset.
+  static void normalize(const torch::Tensor& x, int64_t begin, int64_t end, int64_t offset, bool relu,
+                        const torch::Tensor& dense, torch::Tensor* padded = nullptr, torch::Tensor* corner = nullptr) {
+    const int64_t h = x.size(2), w = x.size(3), n = h * w;
     float* xp = x.data_ptr<float>();
-    at::parallel_for(0, channels, 1, [&](int64_t begin, int64_t end) {
+    {
       for (int64_t c = begin; c < end; ++c) {
         float* p = xp + c * n;
+        const int64_t d = c + offset;
         const auto [mean, rstd] = moments(&p, 1, n);
         if (relu) {
           for (int64_t i = 0; i < n; ++i) p[i] = std::max((p[i] - mean) * rstd, 0.0f);
         } else {
           for (int64_t i = 0; i < n; ++i) p[i] = (p[i] - mean) * rstd;
         }
-        if (dense.defined()) std::copy_n(p, n, dense.data_ptr<float>() + c * n);
-        if (padded) reflectPad(p, h, w, 1, padded->data_ptr<float>() + c * (h + 2) * (w + 2));
-        if (corner) cornerCopy(p, h, w, corner->data_ptr<float>() + c * (h + 1) * (w + 1));
+        if (dense.defined()) std::copy_n(p, n, dense.data_ptr<float>() + d * n);
+        if (padded) reflectPad(p, h, w, 1, padded->data_ptr<float>() + d * (h + 2) * (w + 2));
+        if (corner) cornerCopy(p, h, w, corner->data_ptr<float>() + d * (h + 1) * (w + 1));
       }
-    });
+    }
   }
 
-  // A residual block's end: stream += instance norm of t; then the stream
-  // copied as normalize() copies.
-  static void addNormalized(torch::Tensor& t, torch::Tensor& stream, torch::Tensor* padded, torch::Tensor* corner) {
-    t = t.contiguous();
+  // Instance norm + ReLU of channels [begin, end) of a convolution output
+  // made in two halves of its rows, in place, then copied to `dense` whole.
+  static void normalizeHalves(const torch::Tensor (&x)[2], int64_t begin, int64_t end, const torch::Tensor& dense) {
+    const int64_t n = x[0].size(2) * x[0].size(3);
+    for (int64_t c = begin; c < end; ++c) {
+      float* p[2] = {x[0].data_ptr<float>() + c * n, x[1].data_ptr<float>() + c * n};
+      const auto [mean, rstd] = moments(p, 2, n);
+      for (int k = 0; k < 2; ++k) {
+        for (int64_t i = 0; i < n; ++i) p[k][i] = std::max((p[k][i] - mean) * rstd, 0.0f);
+        std::copy_n(p[k], n, dense.data_ptr<float>() + (2 * c + k) * n);
+      }
+    }
+  }
+
+  // A residual block's end: the stream's channels c + offset += instance
+  // norm of t's channels c; then those copied as normalize() copies.
+  static void addNormalized(const torch::Tensor& t, int64_t offset, torch::Tensor& stream, torch::Tensor* padded,
+                            torch::Tensor* corner) {
     const int64_t channels = t.size(1), h = t.size(2), w = t.size(3), n = h * w;
     float* tp = t.data_ptr<float>();
     float* sp = stream.data_ptr<float>();
-    at::parallel_for(0, channels, 1, [&](int64_t begin, int64_t end) {
-      for (int64_t c = begin; c < end; ++c) {
-        const float* p = tp + c * n;
-        float* s = sp + c * n;
-        const auto [mean, rstd] = moments(&p, 1, n);
-        for (int64_t i = 0; i < n; ++i) s[i] += (p[i] - mean) * rstd;
-        if (padded) reflectPad(s, h, w, 1, padded->data_ptr<float>() + c * (h + 2) * (w + 2));
-        if (corner) cornerCopy(s, h, w, corner->data_ptr<float>() + c * (h + 1) * (w + 1));
-      }
-    });
+    for (int64_t c = 0; c < channels; ++c) {
+      const int64_t d = c + offset;
+      float* p = tp + c * n;
+      float* s = sp + d * n;
+      const auto [mean, rstd] = moments(&p, 1, n);
+      for (int64_t i = 0; i < n; ++i) s[i] += (p[i] - mean) * rstd;
+      if (padded) reflectPad(s, h, w, 1, padded->data_ptr<float>() + d * (h + 2) * (w + 2));
+      if (corner) cornerCopy(s, h, w, corner->data_ptr<float>() + d * (h + 1) * (w + 1));
+    }
   }
 
   // A phase convolution's output [1, 4C, h, w]: instance norm + ReLU over
   // each channel's four phases, then its pixels interleaved into the next
-  // upsampling's input ([1, C, 2h + 1, 2w + 1]) or, after the last, into the
-  // last convolution's blocks.
-  void interleavePhases(torch::Tensor& y, torch::Tensor* nextUp) {
-    y = y.contiguous();
+  // upsampling's input ([1, C', 2h + 1, 2w + 1]) or, after the last, into
+  // the last convolution's blocks, as channel c + offset.
+  void interleavePhases(const torch::Tensor& y, int64_t offset, torch::Tensor* nextUp) {
     const int64_t channels = y.size(1) / 4, h = y.size(2), w = y.size(3), n = h * w;
     float* yp = y.data_ptr<float>();
-    at::parallel_for(0, channels, 1, [&](int64_t begin, int64_t end) {
-      for (int64_t c = begin; c < end; ++c) {
+    {
+      for (int64_t c = 0; c < channels; ++c) {
+        const int64_t d = c + offset;
         float* phase[4] = {yp + 4 * c * n, yp + (4 * c + 1) * n, yp + (4 * c + 2) * n, yp + (4 * c + 3) * n};
         const auto [mean, rstd] = moments(phase, 4, n);
         for (float* p : phase) {
@@ -703,33 +825,40 @@ class FastGenerator {
         const int64_t H = 2 * h, W = 2 * w;
         auto at = [&](int64_t r, int64_t x) { return phase[(r & 1) * 2 + (x & 1)][(r >> 1) * w + (x >> 1)]; };
         if (nextUp) {
-          float* d = nextUp->data_ptr<float>() + c * (H + 1) * (W + 1);
+          float* dst = nextUp->data_ptr<float>() + d * (H + 1) * (W + 1);
           for (int64_t r = 0; r < H; ++r) {
-            for (int64_t x = 0; x < W; ++x) d[r * (W + 1) + x] = at(r, x);
+            for (int64_t x = 0; x < W; ++x) dst[r * (W + 1) + x] = at(r, x);
           }
           continue;
         }
         // Blocks of the frame reflection-padded by 3: pixel (py, px) of the
         // padded frame is pixel (py % 4, px % 4) of block (py / 4, px / 4).
         const int64_t bh = lastInput_.size(2), bw = lastInput_.size(3);
-        float* d = lastInput_.data_ptr<float>() + c * 16 * bh * bw;
+        float* dst = lastInput_.data_ptr<float>() + d * 16 * bh * bw;
         for (int64_t py = 0; py < H + 6; ++py) {
           const int64_t r = reflect(py - 3, H);
-          float* row = d + (py & 3) * 4 * bh * bw + (py >> 2) * bw;
+          float* row = dst + (py & 3) * 4 * bh * bw + (py >> 2) * bw;
           for (int64_t px = 0; px < W + 6; ++px) row[(px & 3) * bh * bw + (px >> 2)] = at(r, reflect(px - 3, W));
         }
       }
-    });
+    }
   }
 
   Vid2VidConfig config_;
   int width_, height_;
   Conv first_, last_;
-  std::vector<Conv> down_, up_;
-  std::vector<std::pair<Conv, Conv>> residual_;
+  std::vector<Halves> down_, up_;
+  std::vector<std::pair<Halves, Halves>> residual_;
   torch::Tensor input_, stream_, paddedStream_, paddedInner_, lastInput_, output_;
   std::vector<torch::Tensor> downInput_, upInput_;
   std::vector<float> scratch_;
+  // The worker thread (two threads or more) and its one job at a time.
+  std::thread worker_;
+  std::mutex mutex_;
+  std::condition_variable wake_, done_;
+  const std::function<void(int)>* job_ = nullptr;
+  std::exception_ptr failure_;
+  bool quit_ = false;
 };
 
 }  // namespace
@@ -744,6 +873,7 @@ struct Vid2VidGenerator::Impl {
   torch::Tensor previousRender, previousOutput;  // [1, 3, H, W]
   std::unique_ptr<FastGenerator> fast;  // native models, for the frame size it was made for
   bool moduleForward = false;
+  int threads = 1;
 
   static void oneThread() {
     // Inference on one thread: the same bytes whatever --threads says. Set
@@ -757,7 +887,8 @@ struct Vid2VidGenerator::Impl {
   FastGenerator* fastFor(int width, int height) {
     if (info.torchScript || moduleForward || !FastGenerator::fits(info.config, width, height)) return nullptr;
     if (!fast || fast->width() != width || fast->height() != height) {
-      fast = std::make_unique<FastGenerator>(*native, info.config, width, height);
+      fast.reset();
+      fast = std::make_unique<FastGenerator>(*native, info.config, width, height, threads);
     }
     return fast.get();
   }
@@ -785,9 +916,10 @@ struct Vid2VidGenerator::Impl {
   }
 };
 
-Vid2VidGenerator::Vid2VidGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
+Vid2VidGenerator::Vid2VidGenerator(const std::string& path, int threads) : impl_(std::make_unique<Impl>()) {
   Impl& d = *impl_;
   d.path = path;
+  d.threads = threads;
   requireRegularFile(path, "vid2vid model");
   std::string first;
   {

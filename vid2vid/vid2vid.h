@@ -101,11 +101,14 @@ struct Vid2VidModelInfo {
 // files and TorchScript modules with the signature
 //   forward(render_t, render_prev, generated_prev) -> generated_t
 // on float32 [1, 3, H, W] tensors in [-1, 1] (RGB, rows top first); the
-// previous tensors are zeros before the first frame. Inference runs on one
-// thread, so its bytes do not depend on --threads.
+// previous tensors are zeros before the first frame. Its bytes do not
+// depend on `threads`: posetalk's models cut each layer in two halves that
+// run on two threads when `threads` is 2 or more (0: all cores) and one
+// after the other otherwise; TorchScript modules and useModuleForward run
+// on one thread.
 class Vid2VidGenerator {
  public:
-  explicit Vid2VidGenerator(const std::string& path);
+  explicit Vid2VidGenerator(const std::string& path, int threads = 1);
   ~Vid2VidGenerator();
   Vid2VidGenerator(const Vid2VidGenerator&) = delete;
   Vid2VidGenerator& operator=(const Vid2VidGenerator&) = delete;

@@ -140,7 +140,7 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   }
   std::unique_ptr<Vid2VidGenerator> refine;
   if (!o.vid2vid.empty()) {
-    refine = std::make_unique<Vid2VidGenerator>(o.vid2vid);
+    refine = std::make_unique<Vid2VidGenerator>(o.vid2vid, o.threads);  // the same bytes for any threads
     refine->check(width, height);
   }
   std::unique_ptr<TemporarySpeechFile> speech;
