@@ -468,6 +468,7 @@ struct Renderer::Impl {
       cones.emplace_back(-light.direction.normalized(), std::cos(light.angularRadiusDegrees * float(M_PI) / 180.0f));
     }
     constexpr int P = int(kPacket);
+    const uint32_t grid = pixelGrid(spp);
     for (uint32_t first = 0; first < spp; first += perBatch) {
       const int m = int(un * std::min(perBatch, spp - first));  // samples in this batch
       int nextPixel = 0;                                         // j % n and first + j / n, counted up
@@ -487,7 +488,7 @@ struct Renderer::Impl {
             pixel[l] = i;
             key[l] = sampleKey(pixelH[size_t(i)], si);
             float dx = 0.5f, dy = 0.5f;  // the first pass of adaptive sampling: the pixel's centre
-            if (!centre) pixelOffset(key[l], si, spp, dx, dy);
+            if (!centre) pixelOffset(key[l], si, grid, dx, dy);
             dir[l] = cam.direction(float(pixelX[size_t(i)]) + dx, float(pixelY[size_t(i)]) + dy).normalized();
           } else {
             dir[l] = dir[0];  // an inactive lane: valid data Embree does not use
@@ -542,16 +543,35 @@ struct Renderer::Impl {
           for (int l = 0; l < lanes; ++l) {
             if (hit[l]) color[l] = surf[l].albedo.cwiseProduct(ambient[l]);
           }
-          // Direct light, with each light's shadow rays traced together.
+          // Direct light, with each light's shadow rays traced together. The
+          // arithmetic runs over the packet's lanes in arrays (SIMD), each
+          // lane the same operations in the same order as Eigen's scalar
+          // dot() and normalized(), so the image is the same bits.
+          float nx[kPacket], ny[kPacket], nz[kPacket], vx[kPacket], vy[kPacket], vz[kPacket];
+          float ar[kPacket], ag[kPacket], ab[kPacket], cr[kPacket], cg[kPacket], cb[kPacket];
+          const Eigen::Vector3f unused = Eigen::Vector3f::Zero();  // lanes without a hit: finite, never used
+          for (int l = 0; l < P && lightCount > 0; ++l) {
+            const bool on = l < lanes && hit[l];
+            const Eigen::Vector3f& nn = on ? surf[l].normal : unused;
+            const Eigen::Vector3f& aa = on ? surf[l].albedo : unused;
+            const Eigen::Vector3f& cc = on ? color[l] : unused;
+            nx[l] = nn.x(), ny[l] = nn.y(), nz[l] = nn.z();
+            vx[l] = dir[l].x(), vy[l] = dir[l].y(), vz[l] = dir[l].z();
+            ar[l] = aa.x(), ag[l] = aa.y(), ab[l] = aa.z();
+            cr[l] = cc.x(), cg[l] = cc.y(), cb[l] = cc.z();
+          }
           for (size_t li = 0; li < lightCount; ++li) {
             const DirectionalLight& light = s.lights[li];
             const Cone& cone = cones[li];
             const Eigen::Vector3f& toLight = cone.axis;
+            const float lx = toLight.x(), ly = toLight.y(), lz = toLight.z();
+            float nl[kPacket];
+            for (int l = 0; l < P; ++l) nl[l] = nx[l] * lx + (ny[l] * ly + nz[l] * lz);  // Eigen sums a 3-vector as x + (y + z)
             bool facing[kPacket];
             Eigen::Vector3f d[kPacket];
             int facingCount = 0;
             for (int l = 0; l < lanes; ++l) {
-              facing[l] = hit[l] && surf[l].normal.dot(toLight) > 0;
+              facing[l] = hit[l] && nl[l] > 0;
               if (!facing[l]) continue;
               ++facingCount;
               d[l] = toLight;
@@ -562,17 +582,37 @@ struct Renderer::Impl {
             if (facingCount == 0) continue;
             uint8_t blocked[kPacket] = {};
             if (light.shadows) occludedPacket(ctx, facing, lanes, surf, d, std::numeric_limits<float>::infinity(), blocked);
-            for (int l = 0; l < lanes; ++l) {
-              if (!facing[l] || blocked[l]) continue;
-              const Surface& sf = surf[l];
-              const float nl = sf.normal.dot(toLight);
-              const Eigen::Vector3f h = (toLight - dir[l]).normalized();
-              // Energy-normalized Blinn-Phong lobe.
-              const float nh = sf.normal.dot(h);
-              const bool lobe = sf.material == &kPropMaterial ? nh > 0 : nh > highlightCutoff[size_t(sf.material - mesh.materials.data())];
-              const float spec = lobe ? sf.material->specular * std::pow(nh, sf.material->shininess) * (sf.material->shininess + 8.0f) / 8.0f : 0.0f;
-              color[l] += (sf.albedo * nl + Eigen::Vector3f::Constant(spec * nl)).cwiseProduct(light.color);
+            // The half vector (toLight - dir).normalized() and n.h.
+            float nh[kPacket];
+            for (int l = 0; l < P; ++l) {
+              float hx = lx - vx[l], hy = ly - vy[l], hz = lz - vz[l];
+              const float h2 = hx * hx + (hy * hy + hz * hz);
+              const float len = std::sqrt(h2);
+              hx = h2 > 0 ? hx / len : hx, hy = h2 > 0 ? hy / len : hy, hz = h2 > 0 ? hz / len : hz;
+              nh[l] = nx[l] * hx + (ny[l] * hy + nz[l] * hz);
             }
+            // Energy-normalized Blinn-Phong lobe (pow only where it is not negligible).
+            float spec[kPacket];
+            bool lit[kPacket];
+            for (int l = 0; l < P; ++l) {
+              lit[l] = l < lanes && facing[l] && !blocked[l];
+              spec[l] = 0.0f;
+              if (!lit[l]) continue;
+              const SurfaceMaterial* mat = surf[l].material;
+              const bool lobe = mat == &kPropMaterial ? nh[l] > 0 : nh[l] > highlightCutoff[size_t(mat - mesh.materials.data())];
+              if (lobe) spec[l] = mat->specular * std::pow(nh[l], mat->shininess) * (mat->shininess + 8.0f) / 8.0f;
+            }
+            const float lr = light.color.x(), lg = light.color.y(), lb = light.color.z();
+            for (int l = 0; l < P; ++l) {
+              const float sn = spec[l] * nl[l];
+              const float tr = (ar[l] * nl[l] + sn) * lr, tg = (ag[l] * nl[l] + sn) * lg, tb = (ab[l] * nl[l] + sn) * lb;
+              cr[l] = lit[l] ? cr[l] + tr : cr[l];
+              cg[l] = lit[l] ? cg[l] + tg : cg[l];
+              cb[l] = lit[l] ? cb[l] + tb : cb[l];
+            }
+          }
+          for (int l = 0; l < lanes && lightCount > 0; ++l) {
+            if (hit[l]) color[l] = Eigen::Vector3f(cr[l], cg[l], cb[l]);
           }
         }
         for (int l = 0; l < lanes; ++l) {  // in sample order

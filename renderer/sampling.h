@@ -43,15 +43,18 @@ inline float sample1D(const SampleKey& k, uint32_t dim) {
   return float(mix32(k.h ^ (dim * 0x27d4eb2du)) >> 8) * (1.0f / 16777216.0f);
 }
 
-// The sub-pixel position of sample s of n: stratified on a k x k grid
-// (k = ceil(sqrt(n))), jittered within its cell.
-inline void pixelOffset(const SampleKey& k, uint32_t sample, uint32_t n, float& dx, float& dy) {
-  if (n <= 1) {
+// The side of the grid n samples are stratified on: ceil(sqrt(n)), 0 for
+// one sample (anywhere in the pixel).
+inline uint32_t pixelGrid(uint32_t n) { return n <= 1 ? 0 : uint32_t(std::ceil(std::sqrt(float(n)))); }
+
+// The sub-pixel position of a sample: stratified on a grid x grid grid
+// (pixelGrid of the pixel's sample count), jittered within its cell.
+inline void pixelOffset(const SampleKey& k, uint32_t sample, uint32_t grid, float& dx, float& dy) {
+  if (grid == 0) {
     dx = sample1D(k, 0);
     dy = sample1D(k, 1);
     return;
   }
-  const auto grid = uint32_t(std::ceil(std::sqrt(float(n))));
   const uint32_t cell = sample % (grid * grid);
   dx = (float(cell % grid) + sample1D(k, 0)) / float(grid);
   dy = (float(cell / grid) + sample1D(k, 1)) / float(grid);
