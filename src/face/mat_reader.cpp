@@ -88,7 +88,15 @@ class Mat5Check {
   void matrix(const std::vector<unsigned char>& head, uint64_t bytes) {
     uint64_t at = 0, values = 1;
     uint32_t arrayClass = 0;
-    for (int part = 0; part < 4 && at + 8 <= head.size(); ++part) {  // flags, dimensions, name, data
+    static const char* const kParts[] = {"array flags", "dimensions", "name", "data"};
+    for (int part = 0; part < 4; ++part) {  // flags, dimensions, name, data
+      // libmatio reads the flags, dimensions and name tags wherever they
+      // are, past the matrix's end too, and allocates what they claim.
+      if (at + 8 > bytes) {
+        if (part < 3) refuse("its {} tag runs past the matrix's {} bytes", kParts[part], bytes);
+        break;
+      }
+      if (at + 8 > head.size()) break;
       uint32_t type = u32(&head[at]), n = u32(&head[at + 4]);
       uint64_t span = 8;
       if (type >> 16) {
@@ -108,6 +116,9 @@ class Mat5Check {
       // Dimensions: at least two int32s. libmatio reads other types as if
       // they were (and allocates what that says), so they are refused here.
       if (part == 1 && (type != kInt32 || n % 4 != 0 || n < 8)) refuse("its dimensions are not two or more int32s");
+      // At most 32 dimensions (MATLAB's own limit is higher, Deep3DFaceRecon
+      // writes 2): the name's tag then lies within the kHeaderBytes checked.
+      if (part == 1 && n > 4 * 32) refuse("{} dimensions", n / 4);
       if (part == 1) {
         for (uint64_t k = 0; k < n / 4 && at + 8 + 4 * k + 4 <= head.size(); ++k) {
           const uint64_t d = u32(&head[at + 8 + 4 * k]);
