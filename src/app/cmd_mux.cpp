@@ -26,10 +26,10 @@ void addMuxCommand(CLI::App& app) {
       "With --concat: MP4 chunks of one timeline (synth --frames, made with the same encoding\n"
       "settings) joined in order into one, the video copied without re-encoding and the sound\n"
       "encoded once (from --audio, the speech they were made from, if given; else their own).");
-  auto* frames = cmd->add_option("--frames", o->frames, "A folder of frames, or a pattern like out/frame.####.png");
+  auto* framesOption = cmd->add_option("--frames", o->frames, "A folder of frames, or a pattern like out/frame.####.png");
   cmd->add_option("--audio", o->audio, "Any audio or video file FFmpeg reads");
   cmd->add_option("--concat", o->concat, "MP4 chunks to join, in order (synth --frames 1-900 -o a.mp4, 901- -o b.mp4, ...)")
-      ->excludes(frames);
+      ->excludes(framesOption);
   cmd->add_option("-o,--output", o->output, "The MP4 to write")->required();
   addEncodingOptions(*cmd, o->encoding);
 
