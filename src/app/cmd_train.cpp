@@ -173,6 +173,7 @@ void addVid2Vid(CLI::App& train) {
     Vid2VidFrameOptions f = o->frames;
     f.conditioning = withGlobalOptions(f.conditioning);
     f.splits = {Split::Train};
+    f.progress = leader;  // one progress bar, rank 0's
     const Vid2VidData data = loadVid2VidFrames(f);
     const std::string samples = t.output + ".samples";
     if (o->sampleEvery > 0 && leader) makeFolders(samples, "-o", t.output);

@@ -112,7 +112,7 @@ Vid2VidData loadVid2VidFrames(const Vid2VidFrameOptions& o) {
 
   Vid2VidData data;
   std::unique_ptr<HeadVideo> head;
-  ProgressBar bar("vid2vid frames", int64_t(std::min(total, runs * o.runLength)), "frames", true);
+  ProgressBar bar("vid2vid frames", int64_t(std::min(total, runs * o.runLength)), "frames", o.progress);
   size_t offset = 0, done = 0;  // of the clip's first frame in the laid-out timeline
   std::vector<uint8_t> frame;
   for (const auto& [c, source] : clips) {

@@ -33,6 +33,7 @@ struct Vid2VidFrameOptions {
   HeadVideoOptions conditioning;  // its camera size is set to the video's
   size_t maxFrames = 1600;        // spread evenly over the clips' frames
   size_t runLength = 8;           // consecutive frames per run
+  bool progress = true;           // a progress bar (false: training's ranks but the leader's)
 };
 
 Vid2VidData loadVid2VidFrames(const Vid2VidFrameOptions& options);
