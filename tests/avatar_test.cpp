@@ -562,6 +562,16 @@ void expectOneLine(const std::string& args, const std::string& culprit, const st
   }
 }
 
+// The test avatar with the texture `png`, changed by `change`, as a .glb at `path`.
+std::string writeChangedAvatar(const std::string& path, const std::vector<unsigned char>& png,
+                               const std::function<void(tinygltf::Model&)>& change) {
+  AvatarWriter w(makeAvatar(arkitShapes()));
+  w.embedTexture(png);
+  change(w.m);
+  w.writeGlb(path);
+  return path;
+}
+
 TEST(Avatar, BadFilesAreOneLineAndWriteNothing) {
   ScratchDir dir;
   fs::create_directories(dir / "out");
@@ -571,11 +581,7 @@ TEST(Avatar, BadFilesAreOneLineAndWriteNothing) {
     return "model import --gltf " + quote(file) + more + " -o " + quote(out);
   };
   auto write = [&](const std::string& name, const std::function<void(tinygltf::Model&)>& change) {
-    AvatarWriter w(makeAvatar(arkitShapes()));
-    w.embedTexture(png);
-    change(w.m);
-    w.writeGlb(dir / name);
-    return dir / name;
+    return writeChangedAvatar(dir / name, png, change);
   };
 
   const std::string good = write("good.glb", [](tinygltf::Model&) {});
@@ -691,11 +697,7 @@ TEST(Avatar, CheapFilesThatWouldCostMuchAreOneLine) {
     }
   }
   auto write = [&](const std::string& name, const std::function<void(tinygltf::Model&)>& change) {
-    AvatarWriter w(makeAvatar(arkitShapes()));
-    w.embedTexture(png);
-    change(w.m);
-    w.writeGlb(dir / name);
-    return dir / name;
+    return writeChangedAvatar(dir / name, png, change);
   };
   // 2 million vertices of zeros: more than the file's buffers have bytes.
   const std::string zeros = write("zeros.glb", [](tinygltf::Model& m) {
