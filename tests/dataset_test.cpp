@@ -1,21 +1,25 @@
 // src/data datasets, synthetic speakers and tracker import; src/eval's
 // dataset checks. The CLI's bad-input answers for `dataset` are here too.
 #include <gtest/gtest.h>
+#include <fmt/format.h>
 #include <matio.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 
 #include "src/core/error.h"
 #include "src/core/npy.h"
+#include "src/core/random.h"
 #include "src/audio/phonetic_features.h"
 #include "src/data/dataset.h"
 #include "src/data/pose_preprocessing.h"
 #include "src/data/speaker_style.h"
 #include "src/data/synthetic_dataset.h"
+#include "src/data/synthetic_motion.h"
 #include "src/data/tracker_import.h"
 #include "src/data/visemes.h"
 #include "src/eval/dataset_checks.h"
@@ -178,6 +182,124 @@ TEST(SpeakerStyle, BuiltInsParseAndDifferAndBadKeysAreNamed) {
   }
 }
 
+// Speech laid out by hand for speechDrivenMotion: words of a consonant and
+// a vowel of the given length, one every `spacing` seconds from `start`, a
+// clause end after every `clause` words (0: none) and a pause at the end;
+// speech29 feature rows with F0 = f0(t) semitones, voiced in the words.
+struct HandSpeech {
+  std::vector<SpeechEvent> events;
+  NpyArray features;
+};
+HandSpeech handSpeech(const std::vector<double>& vowels, double start, double spacing, size_t clause,
+                      const std::function<double(double)>& f0, double seconds) {
+  HandSpeech h;
+  for (size_t w = 0; w < vowels.size(); ++w) {
+    const double t = start + spacing * double(w);
+    if (clause > 0 && w > 0 && w % clause == 0) h.events.push_back({SpeechEvent::ClauseEnd, t - 0.01, ""});
+    h.events.push_back({SpeechEvent::WordStart, t, ""});
+    h.events.push_back({SpeechEvent::Phoneme, t, "t"});
+    h.events.push_back({SpeechEvent::Phoneme, t + 0.05, "a"});
+    h.events.push_back({SpeechEvent::Phoneme, t + 0.05 + vowels[w], "n"});
+  }
+  const double end = start + spacing * double(vowels.size());
+  h.events.push_back({SpeechEvent::Phoneme, end, "_:"});
+  const size_t frames = size_t(seconds * 30);
+  h.features.shape = {frames, 29};
+  h.features.data.assign(frames * 29, 0.0f);
+  for (size_t i = 0; i < frames; ++i) {
+    const double t = double(i) / 30;
+    if (t < start || t > end) continue;
+    h.features.data[i * 29 + 27] = float(f0(t));
+    h.features.data[i * 29 + 28] = 1.0f;
+  }
+  return h;
+}
+
+// A style whose head does nothing but what `json` turns on.
+SpeakerStyle stillStyle(const std::string& json) {
+  SpeakerStyle s = parseSpeakerStyle(json, "test.json", "test");
+  s.restPitch = s.restYaw = s.restRoll = 0;
+  s.speakPitch = s.speakYaw = s.speakRoll = 0;
+  s.swayAngle = s.swayTranslation = 0;
+  s.blinkRate = 0;
+  return s;
+}
+
+TEST(SyntheticSpeaker, WithNodProsodyTheProminentStressesGetTheNods) {
+  std::vector<double> vowels;
+  Random draw(5);
+  for (int w = 0; w < 40; ++w) vowels.push_back(draw.uniform(0.08, 0.3));
+  const HandSpeech h = handSpeech(vowels, 0.5, 0.6, 0, [](double) { return 0.0; }, 26);
+  // Whether the nodded stresses are exactly the longer vowels (the loudness is the same everywhere).
+  auto separated = [&](double prosody) {
+    const SpeakerStyle st = stillStyle(fmt::format(
+        R"({{"nod": {{"probability": 0.5, "min_interval_s": 0, "prosody": {}}}, "phrase_turn": {{"amplitude_deg": 0}}}})",
+        prosody));
+    Random random(11);
+    const SyntheticMotion m = speechDrivenMotion(st, h.events, h.features, 30, random);
+    EXPECT_EQ(m.stressTimes.size(), vowels.size());
+    EXPECT_GT(m.nodTimes.size(), 10u);
+    EXPECT_LT(m.nodTimes.size(), 30u);
+    double shortestNodded = 1e9, longestSkipped = 0;
+    for (size_t w = 0; w < vowels.size(); ++w) {
+      const double onset = 0.5 + 0.6 * double(w) + 0.05;
+      const bool nodded = std::any_of(m.nodTimes.begin(), m.nodTimes.end(), [&](double t) { return std::abs(t - onset) < 1e-6; });
+      (nodded ? shortestNodded : longestSkipped) = nodded ? std::min(shortestNodded, vowels[w]) : std::max(longestSkipped, vowels[w]);
+    }
+    return shortestNodded > longestSkipped;
+  };
+  EXPECT_TRUE(separated(1.0));
+  EXPECT_FALSE(separated(0.0));  // a coin: short vowels get nods too
+}
+
+TEST(SyntheticSpeaker, TheHeadFollowsF0OnEveryAxisAndMovesAtPhraseOnsets) {
+  const std::vector<double> vowels(30, 0.12);
+  auto f0 = [](double t) { return 3 * std::sin(2 * M_PI * t / 2.5); };
+  const HandSpeech h = handSpeech(vowels, 1.0, 0.3, 0, f0, 12);
+  constexpr double kDeg = 180 / M_PI;
+  {
+    const SpeakerStyle st = stillStyle(R"({"nod": {"probability": 0}, "phrase_turn": {"amplitude_deg": 0, "roll_per_yaw": 0},
+        "pitch_per_semitone_deg": 0.5, "yaw_per_semitone_deg": 0.5, "roll_per_semitone_deg": -0.5})");
+    Random random(3);
+    const SyntheticMotion m = speechDrivenMotion(st, h.events, h.features, 30, random);
+    double sq = 0;
+    for (const HeadPose& p : m.poses) {
+      EXPECT_FLOAT_EQ(p.yaw, p.pitch);
+      EXPECT_FLOAT_EQ(p.roll, -p.pitch);
+      sq += double(p.pitch) * p.pitch;
+    }
+    EXPECT_GT(std::sqrt(sq / double(m.poses.size())) * kDeg, 0.4);  // F0 moved the head
+  }
+  {
+    const SpeakerStyle st = stillStyle(R"({"nod": {"probability": 0}, "phrase_turn": {"amplitude_deg": 0}, "pitch_per_semitone_deg": 0,
+        "phrase_onset": {"pitch_deg": -4, "yaw_deg": 2, "lead_s": 0.2, "decay_s": 1.5}})");
+    Random random(3);
+    const SyntheticMotion m = speechDrivenMotion(st, h.events, h.features, 30, random);
+    EXPECT_EQ(m.poses[20].pitch, 0.0f);                       // 0.33 s before the voice: still
+    EXPECT_NEAR(m.poses[27].pitch * kDeg, -2.0, 0.3);         // 0.1 s before: half way up
+    EXPECT_NEAR(m.poses[30].pitch * kDeg, -4.0, 1e-3);        // at the onset
+    EXPECT_NEAR(m.poses[75].pitch * kDeg, -4.0 * std::exp(-1.0), 1e-3);  // one decay later
+    EXPECT_NEAR(m.poses[75].yaw * kDeg, 2.0 * std::exp(-1.0), 1e-3);
+  }
+}
+
+TEST(SyntheticSpeaker, TurnsAlternateSidesAtTheStylesOdds) {
+  const std::vector<double> vowels(60, 0.1);  // 12 s of words, a clause every 2 s
+  const HandSpeech h = handSpeech(vowels, 1.0, 0.2, 10, [](double) { return 0.0; }, 15);
+  auto sides = [&](double alternation) {
+    const SpeakerStyle st = stillStyle(fmt::format(
+        R"({{"nod": {{"probability": 0}}, "pitch_per_semitone_deg": 0,
+            "phrase_turn": {{"amplitude_deg": 4, "bias_deg": 1, "time_constant_s": 0.2, "alternation": {}}}}})", alternation));
+    Random random(9);
+    const SyntheticMotion m = speechDrivenMotion(st, h.events, h.features, 30, random);
+    std::string s;  // the side of the bias at the end of each clause
+    for (int c = 0; c < 6; ++c) s += m.poses[size_t((1.0 + 2.0 * c + 1.9) * 30)].yaw * 180 / M_PI > 1 ? 'R' : 'L';
+    return s;
+  };
+  EXPECT_TRUE(sides(1.0) == "LRLRLR" || sides(1.0) == "RLRLRL") << sides(1.0);
+  EXPECT_TRUE(sides(0.0) == "LLLLLL" || sides(0.0) == "RRRRRR") << sides(0.0);
+}
+
 // Two built-in speakers and one whose head ignores the speech: the checks
 // pass for the first two and the coupling check fails for the third.
 TEST(DatasetChecks, TableOneAndSeparabilityOnASmallSyntheticSet) {
@@ -214,6 +336,21 @@ TEST(DatasetChecks, TableOneAndSeparabilityOnASmallSyntheticSet) {
   EXPECT_LT(coupling[2].auc, 0.65);
   const SeparabilityScore sep = checkSpeakerSeparability(path, read);
   EXPECT_TRUE(sep.passed()) << "accuracy " << sep.accuracy;
+  // The published measures: ada nods on her accents and lifts her chin at
+  // phrases (pitch her strongest axis, as Graf et al. found for real heads);
+  // boris turns more; the deaf speaker's sway has no phrases' structure.
+  const auto motion = headMotionStatistics(path, read);
+  ASSERT_EQ(motion.size(), 3u);
+  for (const HeadMotionStatistics& m : motion) {
+    EXPECT_GE(m.phrases, 10u) << m.speaker;
+    EXPECT_GT(m.speechMinutes, 1.0) << m.speaker;
+    EXPECT_LT(m.speechMinutes, 3.5) << m.speaker;
+    EXPECT_GT(m.speed95, m.speedMean) << m.speaker;
+  }
+  EXPECT_GT(motion[0].phraseStd[0], 1.5 * motion[0].phraseStd[1]);
+  EXPECT_GT(motion[0].nodsPerMinute, 40);
+  EXPECT_GT(motion[0].nodsPerMinute, 1.5 * motion[1].nodsPerMinute);
+  EXPECT_GT(motion[1].phraseStd[1], motion[0].phraseStd[1]);
 }
 
 TEST(DatasetCli, SynthIsDeterministicAndRefusesToOverwrite) {

@@ -219,6 +219,17 @@ void addCheck(CLI::App& dataset) {
       std::printf("\naccuracy %.3f (chance %.3f): %s\n", sep.accuracy, sep.chance, sep.passed() ? "pass" : "FAIL");
       ok = ok && sep.passed();
     }
+    std::printf("\nHead motion while speaking, beside what is published for real heads (not a check: the\n"
+                "published figures are one actress reading neutral sentences, docs/synthetic-speakers.md)\n\n");
+    std::printf("| speaker | phrases | std per phrase, pitch / yaw / roll (deg) | range per phrase (deg) | pitch : yaw "
+                "| angular speed, mean / 95th pct. (deg/s) | nods per minute of speech |\n|---|---|---|---|---|---|---|\n");
+    std::printf("| published (Busso et al. 2007) | | 3.3 / 0.9 / 0.8 | 9.5 / 2.3 / 2.3 | 3.7 | | |\n");
+    for (const HeadMotionStatistics& m : headMotionStatistics(*dir, info)) {
+      std::printf("| %s | %zu | %.1f / %.1f / %.1f | %.1f / %.1f / %.1f | %.2f | %.1f / %.0f | %.0f |\n", m.speaker.c_str(),
+                  m.phrases, m.phraseStd[0], m.phraseStd[1], m.phraseStd[2], m.phraseRange[0], m.phraseRange[1],
+                  m.phraseRange[2], m.phraseStd[0] / std::max(1e-9, m.phraseStd[1]), m.speedMean, m.speed95,
+                  m.nodsPerMinute);
+    }
     std::fflush(stdout);
     if (!ok) fail("{}: a check failed (see the tables above)", *dir);
   });

@@ -58,14 +58,26 @@ SpeakerStyle parseSpeakerStyle(const std::string& text, const std::string& file,
     s.nodAmplitude = n.numberOr("amplitude_deg", -30, 30, s.nodAmplitude);
     s.nodDuration = n.numberOr("duration_s", 0.1, 3, s.nodDuration);
     s.nodMinInterval = n.numberOr("min_interval_s", 0, 10, s.nodMinInterval);
+    s.nodProsody = n.numberOr("prosody", 0, 1, s.nodProsody);
   }
   s.pitchPerSemitone = r.numberOr("pitch_per_semitone_deg", -5, 5, s.pitchPerSemitone);
+  s.yawPerSemitone = r.numberOr("yaw_per_semitone_deg", -5, 5, s.yawPerSemitone);
+  s.rollPerSemitone = r.numberOr("roll_per_semitone_deg", -5, 5, s.rollPerSemitone);
   if (r.has("phrase_turn")) {
     JsonReader t = r.object("phrase_turn");
     s.turnAmplitude = t.numberOr("amplitude_deg", 0, 45, s.turnAmplitude);
     s.turnBias = t.numberOr("bias_deg", -45, 45, s.turnBias);
     s.turnTimeConstant = t.numberOr("time_constant_s", 0.02, 5, s.turnTimeConstant);
     s.rollPerYaw = t.numberOr("roll_per_yaw", -2, 2, s.rollPerYaw);
+    s.turnAlternation = t.numberOr("alternation", 0, 1, s.turnAlternation);
+  }
+  if (r.has("phrase_onset")) {
+    JsonReader t = r.object("phrase_onset");
+    s.phraseLift = t.numberOr("pitch_deg", -30, 30, s.phraseLift);
+    s.phraseLiftLead = t.numberOr("lead_s", 0, 2, s.phraseLiftLead);
+    s.phraseLiftDecay = t.numberOr("decay_s", 0.05, 10, s.phraseLiftDecay);
+    s.phraseSwingYaw = t.numberOr("yaw_deg", -30, 30, s.phraseSwingYaw);
+    s.phraseSwingRoll = t.numberOr("roll_deg", -30, 30, s.phraseSwingRoll);
   }
   s.amplitude = r.numberOr("amplitude", 0, 5, s.amplitude);
   if (r.has("sway")) {

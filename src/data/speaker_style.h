@@ -33,13 +33,31 @@ struct SpeakerStyle {
   double nodAmplitude = 3;      // deg, positive: down then back
   double nodDuration = 0.4;     // s
   double nodMinInterval = 0.6;  // s, the preferred nod rate's limit
-  // Pitch (nodding axis) following the voice's F0, deg per semitone.
-  double pitchPerSemitone = 0.3;
+  // How far the choice of the stresses that get a nod, and the nod's depth,
+  // follow the syllable's prominence (duration x loudness and F0 above the
+  // speaker's median) rather than chance: 0 is a coin at nodProbability, 1
+  // the most prominent share nodProbability of the stresses (pitch accents
+  // carry the nods: Graf et al. 2002).
+  double nodProsody = 0;
+  // The head following the voice's F0, deg per semitone: pitch (nodding
+  // axis), yaw and roll (Munhall et al. 2004: the head's motion accounts for
+  // most of F0's variance).
+  double pitchPerSemitone = 0.3, yawPerSemitone = 0, rollPerSemitone = 0;
   // Yaw shifts at phrase boundaries.
   double turnAmplitude = 5;  // deg, standard deviation of a new yaw target
   double turnBias = 0;       // deg, mean of the targets (an asymmetry)
   double turnTimeConstant = 0.35;  // s
   double rollPerYaw = 0.2;   // roll coupled to yaw
+  // The chance that a new yaw target lies on the other side of the bias
+  // from the head's yaw now (looking from one side to the other): 0.5 is
+  // either side at random.
+  double turnAlternation = 0.5;
+  // A phrase's onset in the pitch axis: the head moves `phraseLiftLead`
+  // before the voice (Graf et al. 2002: before it at over 70% of phrase
+  // onsets) to phraseLift deg (negative: up) and eases back over
+  // phraseLiftDecay, as the voice's F0 declines over the phrase.
+  // onsets also swing yaw and roll (a speaker's habitual way).
+  double phraseLift = 0, phraseLiftLead = 0.3, phraseLiftDecay = 1.5, phraseSwingYaw = 0, phraseSwingRoll = 0;
   // Overall scale of the speech-driven motion.
   double amplitude = 1;
 

@@ -29,6 +29,29 @@ std::vector<std::pair<double, double>> speechIntervals(const std::vector<SpeechE
   return out;
 }
 
+// To zero mean and unit deviation (left as is when it has no spread).
+void standardize(std::vector<double>& x) {
+  if (x.size() < 2) return;
+  double mean = 0, sq = 0;
+  for (double v : x) mean += v;
+  mean /= double(x.size());
+  for (double v : x) sq += (v - mean) * (v - mean);
+  const double sd = std::sqrt(sq / double(x.size() - 1));
+  if (sd <= 0) return;
+  for (double& v : x) v = (v - mean) / sd;
+}
+
+// The standard normal's quantile: bisection on erfc (a few dozen per clip).
+double normalQuantile(double p) {
+  p = std::clamp(p, 1e-12, 1 - 1e-12);
+  double lo = -8, hi = 8;
+  for (int k = 0; k < 60; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 }  // namespace
 
 SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<SpeechEvent>& events,
@@ -50,41 +73,6 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
   }
   for (const SpeechEvent& e : events) {  // clause ends inside speech turn the head too
     if (e.kind == SpeechEvent::ClauseEnd && speaking[frameAt(e.seconds)] > 0) phraseStart[frameAt(e.seconds)] = true;
-  }
-
-  // Stressed syllables: in each word, the vowel with the largest
-  // duration x loudness, if it is long enough to carry stress.
-  {
-    double bestScore = 0, bestTime = -1;
-    auto closeWord = [&] {
-      if (bestTime >= 0) m.stressTimes.push_back(bestTime);
-      bestScore = 0, bestTime = -1;
-    };
-    for (size_t i = 0; i < events.size(); ++i) {
-      const SpeechEvent& e = events[i];
-      if (e.kind == SpeechEvent::WordStart || e.kind == SpeechEvent::ClauseEnd) closeWord();
-      if (e.kind != SpeechEvent::Phoneme || !isVowelPhoneme(e.phoneme)) continue;
-      const double until = phonemeEnd(events, i, e.seconds + 0.05);
-      const double duration = until - e.seconds;
-      const double loudness = std::pow(10.0, feature(frameAt(0.5 * (e.seconds + until)), kEnergy) / 20.0);
-      if (duration >= 0.07 && duration * loudness > bestScore) bestScore = duration * loudness, bestTime = e.seconds;
-    }
-    closeWord();
-  }
-
-  // Nods: a raised-cosine bump of the style's duration at a stressed onset.
-  std::vector<double> nod(frames, 0.0);
-  double lastNod = -1e9;
-  for (double s : m.stressTimes) {
-    const double draw = random.uniform(), size = random.uniform(0.7, 1.3);
-    if (draw >= st.nodProbability || s - lastNod < st.nodMinInterval) continue;
-    lastNod = s;
-    m.nodTimes.push_back(s);
-    for (size_t i = frameAt(s); i < frames && double(i) * dt <= s + st.nodDuration; ++i) {
-      const double tau = (double(i) * dt - s) / st.nodDuration;
-      if (tau < 0) continue;
-      nod[i] = std::max(nod[i], size * std::pow(std::sin(M_PI * tau), 2));
-    }
   }
 
   // F0 in semitones from the speaker's median: a 5-frame median over the
@@ -124,6 +112,77 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
     }
   }
 
+  std::vector<double> prominence;  // per stressed syllable, standardized over the clip below
+  // Phrase onsets in the pitch axis: a raised-cosine rise over the lead
+  // before the voice, then an exponential return; onsets close together
+  // take the larger.
+  std::vector<double> onset(frames, 0.0);
+  if (st.phraseLift != 0 || st.phraseSwingYaw != 0 || st.phraseSwingRoll != 0) {
+    for (size_t k = 0; k < frames; ++k) {
+      if (!phraseStart[k]) continue;
+      const double t0 = double(k) * dt;
+      for (size_t i = frameAt(t0 - st.phraseLiftLead); i < frames; ++i) {
+        const double u = double(i) * dt - t0;
+        if (u < -st.phraseLiftLead) continue;
+        const double g = u < 0 ? 0.5 * (1 + std::cos(M_PI * u / st.phraseLiftLead)) : std::exp(-u / st.phraseLiftDecay);
+        if (u > 0 && g < 1e-3) break;
+        onset[i] = std::max(onset[i], g);
+      }
+    }
+  }
+
+  // Stressed syllables: in each word, the vowel with the largest
+  // duration x loudness, if it is long enough to carry stress.
+  {
+    double bestScore = 0, bestTime = -1;
+    auto closeWord = [&] {
+      if (bestTime >= 0) {
+        m.stressTimes.push_back(bestTime);
+        // Prominence: louder and longer, and higher in the voice (a pitch accent).
+        prominence.push_back(std::log(bestScore) + 0.5 * f0[frameAt(bestTime + 0.05)]);
+      }
+      bestScore = 0, bestTime = -1;
+    };
+    for (size_t i = 0; i < events.size(); ++i) {
+      const SpeechEvent& e = events[i];
+      if (e.kind == SpeechEvent::WordStart || e.kind == SpeechEvent::ClauseEnd) closeWord();
+      if (e.kind != SpeechEvent::Phoneme || !isVowelPhoneme(e.phoneme)) continue;
+      const double until = phonemeEnd(events, i, e.seconds + 0.05);
+      const double duration = until - e.seconds;
+      const double loudness = std::pow(10.0, feature(frameAt(0.5 * (e.seconds + until)), kEnergy) / 20.0);
+      if (duration >= 0.07 && duration * loudness > bestScore) bestScore = duration * loudness, bestTime = e.seconds;
+    }
+    closeWord();
+  }
+
+  standardize(prominence);
+
+  // Nods: a raised-cosine bump of the style's duration at a stressed onset.
+  // With nod.prosody > 0 the stresses that get one, and how deep, follow
+  // their prominence: a score mixing it with chance, over the threshold
+  // that passes the style's share of stresses.
+  std::vector<double> nod(frames, 0.0);
+  double lastNod = -1e9;
+  const double rho = st.nodProsody, threshold = rho > 0 ? normalQuantile(1 - st.nodProbability) : 0;
+  for (size_t k = 0; k < m.stressTimes.size(); ++k) {
+    const double s = m.stressTimes[k];
+    const double draw = random.uniform();
+    double size = random.uniform(0.7, 1.3);
+    bool take = draw < st.nodProbability;
+    if (rho > 0) {
+      take = rho * prominence[k] + std::sqrt(1 - rho * rho) * normalQuantile(1 - draw) >= threshold;
+      size = 1 + rho * 0.3 * std::tanh(prominence[k]) + (1 - rho) * (size - 1);
+    }
+    if (!take || s - lastNod < st.nodMinInterval) continue;
+    lastNod = s;
+    m.nodTimes.push_back(s);
+    for (size_t i = frameAt(s); i < frames && double(i) * dt <= s + st.nodDuration; ++i) {
+      const double tau = (double(i) * dt - s) / st.nodDuration;
+      if (tau < 0) continue;
+      nod[i] = std::max(nod[i], size * std::pow(std::sin(M_PI * tau), 2));
+    }
+  }
+
   // Sway: three angles and three translations, each an Ornstein-Uhlenbeck
   // process with the style's time constant and stationary deviation.
   const double ou = std::exp(-dt / st.swayTimeConstant), ouNoise = std::sqrt(1 - ou * ou);
@@ -141,7 +200,15 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
   for (size_t i = 0; i < frames; ++i) {
     const double a = speaking[i] > talk ? rise : fall;
     talk = a * talk + (1 - a) * speaking[i];
-    if (phraseStart[i]) yawTarget = st.turnBias + st.turnAmplitude * std::clamp(random.normal(), -2.5, 2.5);
+    if (phraseStart[i]) {
+      const double z = std::clamp(random.normal(), -2.5, 2.5);
+      if (st.turnAlternation == 0.5) {
+        yawTarget = st.turnBias + st.turnAmplitude * z;
+      } else {  // the other side of the bias from the last target, at the style's odds
+        const double side = (random.uniform() < st.turnAlternation ? -1 : 1) * (yawTarget - st.turnBias >= 0 ? 1 : -1);
+        yawTarget = st.turnBias + side * st.turnAmplitude * std::abs(z);
+      }
+    }
     // Critically damped spring towards the target, which fades with speech.
     const double goal = talk * yawTarget;
     const double accel = turnOmega * turnOmega * (goal - yaw) - 2 * turnOmega * yawVelocity;
@@ -153,9 +220,13 @@ SyntheticMotion speechDrivenMotion(const SpeakerStyle& st, const std::vector<Spe
     }
 
     const double A = st.amplitude;
-    const double dPitch = A * (talk * (st.speakPitch + st.pitchPerSemitone * f0[i]) + st.nodAmplitude * nod[i]) + sway[0];
-    const double dYaw = A * (talk * st.speakYaw + yaw) + sway[1];
-    const double dRoll = A * (talk * st.speakRoll + st.rollPerYaw * yaw) + sway[2];
+    const double dPitch =
+        A * (talk * (st.speakPitch + st.pitchPerSemitone * f0[i]) + st.nodAmplitude * nod[i] + st.phraseLift * onset[i]) +
+        sway[0];
+    const double dYaw = A * (talk * (st.speakYaw + st.yawPerSemitone * f0[i]) + yaw + st.phraseSwingYaw * onset[i]) + sway[1];
+    const double dRoll =
+        A * (talk * (st.speakRoll + st.rollPerSemitone * f0[i]) + st.rollPerYaw * yaw + st.phraseSwingRoll * onset[i]) +
+        sway[2];
     // Rotating about the neck moves the head: origin at (0, -L, 0) from the
     // pivot in the camera frame (y down).
     const Eigen::Matrix3d R = (Eigen::AngleAxisd(dPitch * kDeg, Eigen::Vector3d::UnitX()) *

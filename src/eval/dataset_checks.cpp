@@ -4,10 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+
+#include <Eigen/Geometry>
 #include <numeric>
 
 #include "src/core/error.h"
 #include "src/core/random.h"
+#include "src/audio/audio_decoder.h"
+#include "src/eval/motion_realism.h"
 
 namespace posetalk {
 namespace {
@@ -301,6 +305,94 @@ SeparabilityScore checkSpeakerSeparability(const std::string& dir, const Dataset
   score.accuracy = double(right) / double(testX.size());
   score.chance = 1.0 / double(n);
   return score;
+}
+
+std::vector<HeadMotionStatistics> headMotionStatistics(const std::string& datasetDir, const DatasetInfo& info) {
+  constexpr double kDeg = 180.0 / M_PI;
+  const double fps = info.fps();
+  const auto gapFrames = size_t(std::lround(0.15 * fps)), minPhrase = size_t(std::lround(1.0 * fps));
+  const auto nodReach = size_t(std::lround(0.5 * fps));
+  std::vector<HeadMotionStatistics> out;
+  for (const DatasetSpeaker& s : info.speakers) {
+    HeadMotionStatistics st;
+    st.speaker = s.name;
+    std::vector<double> speeds;
+    size_t speechFrames = 0, nods = 0;
+    for (const DatasetClip& c : s.clips) {
+      const ClipArrays a = readClip(datasetDir, info, s, c);
+      const NpyArray& poses = a.posesClean.data.empty() ? a.poses : a.posesClean;
+      const size_t n = poses.rows();
+      auto angle = [&](size_t t, int k) { return double(poses.data[t * 6 + size_t(k)]) * kDeg; };
+      std::vector<double> energy =
+          frameEnergyDb(AudioDecoder::decodeAll(clipPath(datasetDir, s.name, c.name) + "/audio.wav"), fps, n);
+      std::vector<double> sorted = energy;
+      std::sort(sorted.begin(), sorted.end());
+      const double floorDb = sorted.empty() ? 0 : sorted[sorted.size() / 10];
+      std::vector<bool> speech(n);
+      for (size_t t = 0; t < n; ++t) speech[t] = energy[t] > floorDb + 15;
+      // Silences shorter than 0.15 s are inside a phrase (a stop's closure).
+      for (size_t t = 0; t < n;) {
+        if (speech[t]) { ++t; continue; }
+        size_t e = t;
+        while (e < n && !speech[e]) ++e;
+        if (t > 0 && e < n && e - t < gapFrames) std::fill(speech.begin() + long(t), speech.begin() + long(e), true);
+        t = e;
+      }
+      auto rotation = [&](size_t t) {
+        return (Eigen::AngleAxisd(angle(t, 0) / kDeg, Eigen::Vector3d::UnitX()) *
+                Eigen::AngleAxisd(angle(t, 1) / kDeg, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(angle(t, 2) / kDeg, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+      };
+      for (size_t t = 0; t < n; ++t) {
+        if (!speech[t]) continue;
+        ++speechFrames;
+        if (t > 0 && speech[t - 1]) speeds.push_back(Eigen::AngleAxisd(rotation(t - 1).transpose() * rotation(t)).angle() * kDeg * fps);
+        // A nod: a turn of the pitch angle, either way, 2 deg above its
+        // lowest in the half second before and after it.
+        if (t >= nodReach && t + nodReach < n) {
+          for (double sign : {1.0, -1.0}) {
+            const double here = sign * angle(t, 0);
+            double before = here, after = here, peak = here;
+            for (size_t u = t - nodReach; u < t; ++u) before = std::min(before, sign * angle(u, 0)), peak = std::max(peak, sign * angle(u, 0));
+            for (size_t u = t + 1; u <= t + nodReach; ++u) after = std::min(after, sign * angle(u, 0)), peak = std::max(peak, sign * angle(u, 0));
+            if (here >= peak && here > sign * angle(t - 1, 0) && here - before >= 2 && here - after >= 2) ++nods;
+          }
+        }
+      }
+      for (size_t t = 0; t < n;) {
+        if (!speech[t]) { ++t; continue; }
+        size_t e = t;
+        while (e < n && speech[e]) ++e;
+        if (e - t >= minPhrase) {
+          ++st.phrases;
+          for (int k = 0; k < 3; ++k) {
+            double sum = 0, sq = 0, lo = 1e9, hi = -1e9;
+            for (size_t u = t; u < e; ++u) {
+              const double x = angle(u, k);
+              sum += x, sq += x * x, lo = std::min(lo, x), hi = std::max(hi, x);
+            }
+            const double mean = sum / double(e - t);
+            st.phraseStd[k] += std::sqrt(std::max(0.0, sq / double(e - t) - mean * mean));
+            st.phraseRange[k] += hi - lo;
+          }
+        }
+        t = e;
+      }
+    }
+    for (int k = 0; k < 3; ++k) {
+      st.phraseStd[k] /= double(std::max<size_t>(1, st.phrases));
+      st.phraseRange[k] /= double(std::max<size_t>(1, st.phrases));
+    }
+    st.speechMinutes = double(speechFrames) / fps / 60;
+    if (!speeds.empty()) {
+      st.speedMean = std::accumulate(speeds.begin(), speeds.end(), 0.0) / double(speeds.size());
+      std::sort(speeds.begin(), speeds.end());
+      st.speed95 = speeds[std::min(speeds.size() - 1, size_t(0.95 * double(speeds.size())))];
+    }
+    st.nodsPerMinute = st.speechMinutes > 0 ? double(nods) / st.speechMinutes : 0;
+    out.push_back(st);
+  }
+  return out;
 }
 
 }  // namespace posetalk

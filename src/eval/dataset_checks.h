@@ -72,6 +72,26 @@ class CouplingModel {
   std::unique_ptr<Impl> impl_;
 };
 
+// How much and how fast a speaker's head moves while speaking, in the
+// measures published for real heads (docs/synthetic-speakers.md), so that a
+// dataset can be set beside them: Busso et al. 2007 (spread and range of
+// each rotation within a sentence), Graf et al. 2002 (pitch the strongest
+// axis), Hadar et al. 1983 (speed). Speech is where the clip's sound is
+// more than 15 dB over its quietest tenth; a phrase is speech between
+// silences of 0.15 s or more, kept if it lasts 1 s or more. The poses are
+// the true ones where the dataset has them (synthetic speakers), else the
+// tracked and filtered ones.
+struct HeadMotionStatistics {
+  std::string speaker;
+  size_t phrases = 0;
+  double speechMinutes = 0;
+  double phraseStd[3] = {0, 0, 0};    // pitch, yaw, roll: mean over phrases of the std about the phrase's mean, deg
+  double phraseRange[3] = {0, 0, 0};  // mean over phrases of largest - smallest, deg
+  double speedMean = 0, speed95 = 0;  // angular speed in speech (the frame-to-frame rotation's angle x fps), deg/s
+  double nodsPerMinute = 0;  // turns of pitch (either way) 2 deg or more above the lowest pitch within 0.5 s on both sides
+};
+std::vector<HeadMotionStatistics> headMotionStatistics(const std::string& datasetDir, const DatasetInfo& info);
+
 std::vector<CouplingScore> checkAudioPoseCoupling(const std::string& datasetDir, const DatasetInfo& info,
                                                   const CheckOptions& options = {});
 SeparabilityScore checkSpeakerSeparability(const std::string& datasetDir, const DatasetInfo& info,
