@@ -179,7 +179,9 @@ std::vector<double> csvRow(const std::string& table, const std::string& key) {
 TEST(Defaults, TheShippedModelsBeatTheBaselines) {
   ScratchDir dir;
   const std::string data = dir / "speakers";
-  ASSERT_EQ(test::posetalk("-q dataset synth -o " + quote(data) + " --speakers 5 --minutes 1.2 --clip-seconds 12").exitCode, 0);
+  // Three test windows a speaker: with one (--minutes 1.2) real motion from
+  // elsewhere in the same clips (Random) scored 0.45 of the test split's yaw.
+  ASSERT_EQ(test::posetalk("-q dataset synth -o " + quote(data) + " --speakers 5 --minutes 3 --clip-seconds 12").exitCode, 0);
   const auto r = test::posetalk("-q eval --data " + quote(data) + " --no-table1 --out " + quote(dir / "eval"));
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const std::string t2 = dir / "eval/table2.csv", t4 = dir / "eval/table4.csv", t5 = dir / "eval/table5.csv";
@@ -205,7 +207,7 @@ TEST(Defaults, TheShippedModelsBeatTheBaselines) {
   ASSERT_FALSE(judged.empty());
   EXPECT_GT(judged[0], meanJudged[0] + 0.3) << "true-speaker confidence";
   // Table 3: PGFace's face nearer the truth than the shipped baseline that keeps the identity fixed
-  // (7.36 against 7.50 mm^2 at this tree; PGFace's identity guessed from speech is worth 2%).
+  // (PGFace's identity guessed from speech is worth a few per cent).
   const std::vector<double> face = csvRow(dir / "eval/table3.csv", "PGFace"), fixed = csvRow(dir / "eval/table3.csv", "Fixed identity");
   ASSERT_GE(face.size(), 1u);
   ASSERT_GE(fixed.size(), 1u);

@@ -187,7 +187,9 @@ void addCheck(CLI::App& dataset) {
       "Check that a dataset's speakers are learnable: (1) the paper's Table 1: a one-class SVM\n"
       "on the (features x 6) correlations between speech features and pose over 256 frames scores true\n"
       "pairs above pose-shuffled pairs, per speaker; (2) an SVM on pose-motion statistics\n"
-      "names the speaker of held-out windows. Exit 1 if a check fails.");
+      "names the speaker of held-out windows. Exit 1 if a check fails. Then, not a check, each\n"
+      "speaker's head motion while speaking (spread and range per phrase, pitch : yaw, angular\n"
+      "speed, nods a minute) beside published figures for real heads (docs/synthetic-speakers.md).");
   cmd->add_option("--data", *dir, "The dataset folder")->required();
   cmd->callback([dir] {
     const DatasetInfo info = readDataset(*dir);
