@@ -200,6 +200,11 @@ TEST(Defaults, TheShippedModelsBeatTheBaselines) {
   const std::vector<double> ganPose = csvRow(t2, "PoseGAN"), mean = csvRow(t2, "Mean"), random = csvRow(t2, "Random");
   ASSERT_GE(ganPose.size(), 2u);
   EXPECT_LT(ganPose[0], mean[0]) << "L_pose";
+  // Per pose dimension: a generator starts at the true pose, so its L_pose is their mean.
+  ASSERT_EQ(ganPose.size(), 9u);
+  double dimensions = 0;
+  for (size_t d = 3; d < 9; ++d) dimensions += ganPose[d] / 6;
+  EXPECT_NEAR(dimensions, ganPose[0], 1e-4 * ganPose[0]);
   EXPECT_LT(ganPose[0], random[0]) << "L_pose";
   EXPECT_LT(ganPose[1], random[1]) << "L_p-motion";
   // Table 4: the judge names PoseGAN's speakers far more often than chance (Mean's 0.2).

@@ -7,6 +7,8 @@
 #include <map>
 #include <memory>
 
+#include <fmt/ranges.h>
+
 #include "src/audio/audio_decoder.h"
 #include "src/core/atomic_output.h"
 #include "src/core/error.h"
@@ -37,9 +39,11 @@ NpyArray rows(const NpyArray& a, size_t from, size_t count) {
 
 struct Sums {
   double pose = 0, motion = 0;
+  std::array<double, 6> dims{};
   size_t n = 0;
   void add(const std::vector<float>& fake, const std::vector<float>& real) {
     const size_t t = real.size() / 6;
+    for (size_t i = 0; i < t * 6; ++i) dims[i % 6] += std::pow(double(fake[i]) - real[i], 2) / double(t);
     double p = 0, m = 0;
     for (size_t i = 0; i < t * 6; ++i) p += std::pow(double(fake[i]) - real[i], 2);
     for (size_t d = 0; d < 6; ++d) p += std::pow(double(fake[d]) - real[d], 2) * double(t);  // the initial-pose term
@@ -271,7 +275,9 @@ ModelEvalReport evaluateModels(const ModelEvalOptions& o) {
   for (const std::string& m : methods) {
     if (!pose.count(m)) continue;
     const Sums& x = pose[m];
-    report.table2.push_back({m, x.pose / double(x.n), x.motion / double(x.n), x.n});
+    PoseScore score{m, x.pose / double(x.n), x.motion / double(x.n), x.n, {}};
+    for (size_t d = 0; d < 6; ++d) score.perDimension[d] = x.dims[d] / double(x.n);
+    report.table2.push_back(score);
   }
   for (const std::string& m : {std::string("Real"), std::string("Mean"), std::string("Random"), std::string("NN"),
                                std::string("CNN"), std::string("PoseGAN")}) {
@@ -331,6 +337,7 @@ std::string evalMarkdown(const ModelEvalReport& r) {
     md += "Table 2: head pose on the test windows (normalized per speaker; lower is better)\n\n";
     md += "| method | L_pose | L_p-motion | windows |\n|---|---|---|---|\n";
     for (const PoseScore& p : r.table2) md += fmt::format("| {} | {:.3f} | {:.4f} | {} |\n", p.method, p.pose, p.motion, p.windows);
+    md += "\n(eval --out's table2.csv has L_pose per pose dimension too.)\n";
   }
   if (!r.table3.empty()) {
     md += "\nTable 3: face shape on the test frames (mm^2 on the vertices, lower face x10)\n\n";
@@ -407,7 +414,7 @@ std::string evalMarkdown(const ModelEvalReport& r) {
 }
 
 void writeEvalCsv(const ModelEvalReport& r, const std::string& dir) {
-  std::string t2 = "method,L_pose,L_p_motion,windows\n", t3 = "method,L_shape,L_s_motion,frames\n";
+  std::string t2 = "method,L_pose,L_p_motion,windows,L_pose_pitch,L_pose_yaw,L_pose_roll,L_pose_tx,L_pose_ty,L_pose_tz\n", t3 = "method,L_shape,L_s_motion,frames\n";
   std::string t1 = "method,accepted,mean_decision,windows\n", t4 = "method,true_speaker_confidence,named,rival,rival_confidence,windows\n";
   for (const CouplingRow& c : r.table1) t1 += fmt::format("{},{:.6f},{:.6f},{}\n", c.method, c.accepted, c.score, c.windows);
   // The amplitude-aware judge's columns after the paper's, so readers of the old columns read on.
@@ -438,7 +445,9 @@ void writeEvalCsv(const ModelEvalReport& r, const std::string& dir) {
   if (!r.table5.empty()) writeFileAtomically((std::filesystem::path(dir) / "table5.csv").string(), t5);
   writeFileAtomically((std::filesystem::path(dir) / "table1.csv").string(), t1);
   writeFileAtomically((std::filesystem::path(dir) / "table4.csv").string(), t4);
-  for (const PoseScore& p : r.table2) t2 += fmt::format("{},{:.6f},{:.6f},{}\n", p.method, p.pose, p.motion, p.windows);
+  for (const PoseScore& p : r.table2) {
+    t2 += fmt::format("{},{:.6f},{:.6f},{},{:.6f}\n", p.method, p.pose, p.motion, p.windows, fmt::join(p.perDimension, ","));
+  }
   for (const FaceScore& f : r.table3) t3 += fmt::format("{},{:.6f},{:.6f},{}\n", f.method, f.shape, f.motion, f.frames);
   writeFileAtomically((std::filesystem::path(dir) / "table2.csv").string(), t2);
   writeFileAtomically((std::filesystem::path(dir) / "table3.csv").string(), t3);

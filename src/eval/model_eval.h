@@ -58,6 +58,11 @@ struct PoseScore {
   std::string method;
   double pose = 0, motion = 0;
   size_t windows = 0;
+  // L_pose's frame term per pose dimension (pitch, yaw, roll, tx, ty, tz:
+  // the mean over the windows' frames of the squared normalized error); their
+  // mean is L_pose without the initial-pose term. Which dimensions a model
+  // loses on.
+  std::array<double, 6> perDimension{};
 };
 struct FaceScore {
   std::string method;
