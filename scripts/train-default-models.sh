@@ -14,7 +14,7 @@
 # PoseGAN then calibrates its speakers' motion postfilter on the training and
 # validation clips (`posetalk model calibrate` does it again for a model).
 #
-#   scripts/train-default-models.sh        # after building; about 40 minutes on 2 cores
+#   scripts/train-default-models.sh        # after building; 16-40 minutes on 2 cores (16 on 2026-12-22)
 set -eu
 POSETALK=${POSETALK:-build/posetalk}
 WORK=${WORK:-build/default-models}
