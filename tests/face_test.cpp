@@ -243,6 +243,47 @@ TEST(IctImporter, ImportsTheKitInMillimetresWithRegions) {
   EXPECT_LT(eyeMove / double(m.regions["eyes"].size()), 0.1);
 }
 
+// The kit's eyes are a clear outer shell over a ball its texture paints:
+// without the texture, a ray straight into the eye must meet the iris or
+// pupil (dark), not an opaque white shell.
+TEST(IctImporter, EyesShowTheirIrises) {
+  POSETALK_NEED_ICT_FACEKIT(folder, POSETALK_SOURCE_DIR);
+  const MorphableModel m = importIctFaceKit(folder);
+  auto vertex = [&](uint32_t v) { return Eigen::Vector3d(m.mean[3 * v], m.mean[3 * v + 1], m.mean[3 * v + 2]); };
+  for (const double side : {-1.0, 1.0}) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    double n = 0, front = -1e9;
+    for (uint32_t v : m.regions.at("eyes")) {
+      if (side * vertex(v).x() <= 0) continue;
+      centre += vertex(v), n += 1, front = std::max(front, vertex(v).z());
+    }
+    ASSERT_GT(n, 100) << side;
+    centre /= n;
+    // The nearest triangle along -z from in front of the eye (Moller-Trumbore).
+    const Eigen::Vector3d origin(centre.x(), centre.y(), front + 50), dir(0, 0, -1);
+    double nearest = 1e9;
+    size_t hit = m.materials.size();
+    for (size_t t = 0; t < m.materials.size(); ++t) {
+      const Eigen::Vector3d a = vertex(m.triangles[3 * t]), e1 = vertex(m.triangles[3 * t + 1]) - a, e2 = vertex(m.triangles[3 * t + 2]) - a;
+      const Eigen::Vector3d p = dir.cross(e2);
+      const double det = e1.dot(p);
+      if (std::abs(det) < 1e-12) continue;
+      const Eigen::Vector3d s = origin - a;
+      const double u = s.dot(p) / det, q = 0;
+      const Eigen::Vector3d qv = s.cross(e1);
+      const double w = dir.dot(qv) / det, d = e2.dot(qv) / det;
+      (void)q;
+      if (u < 0 || w < 0 || u + w > 1 || d <= 0 || d >= nearest) continue;
+      nearest = d, hit = t;
+    }
+    ASSERT_LT(hit, m.materials.size()) << side;
+    double albedo = 0;
+    for (int c = 0; c < 3; ++c) albedo += m.albedo[size_t(m.triangles[3 * hit + size_t(c)]) * 3] / 3;
+    EXPECT_LT(albedo, 0.3) << "side " << side << ": the ray met material " << int(m.materials[hit]) << " of albedo " << albedo
+                           << " at " << (origin + nearest * dir).transpose() << " centre " << centre.transpose();
+  }
+}
+
 TEST(IctImporter, ForeignFoldersAreErrors) {
   ScratchDir dir;
   EXPECT_THROW(importIctFaceKit(dir.path()), Error);

@@ -1,5 +1,6 @@
 #include "src/face/ict_importer.h"
 
+#include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
 #include "src/core/json_reader.h"
@@ -80,6 +81,73 @@ std::vector<std::string> expressionNames(const std::string& folder) {
   return names;
 }
 
+// The kit draws an eye as two shells: the outer one (its "sclera"
+// material) is the clear, wet surface with the cornea's bulge, the inner one
+// (its "iris" material) a ball whose texture paints the white, the iris and
+// the pupil. Without the texture both render in one colour: opaque white
+// shells, eyes without irises. So, seen along the eye's axis (+z, the way
+// the neutral face looks), the outer shell's cap within the iris's radius
+// is left out (the cornea, clear), and the inner ball is coloured by
+// position: the iris within 5.9 mm of the axis (the horizontal visible iris
+// diameter of adults is about 11.8 mm), a pupil within 1.8 mm, white
+// elsewhere on the front; the ball's back is dark, as it shows only through
+// the kit's pupil, a hole in the ball. Returns the pupil's vertices (their albedo is darker). The
+// eye's centre is a least-squares sphere through its inner ball.
+// The cornea's opening is a little wider than the iris, so that its edge (a
+// row of whole triangles) falls on the ball's white, and the iris's outline
+// is the ball's own, in its vertex colours.
+constexpr double kIrisRadiusMm = 5.9, kPupilRadiusMm = 1.8, kCorneaRadiusMm = 7.5;
+std::vector<uint32_t> openCorneas(MorphableModel& m, std::vector<FaceMaterial>& vertexMaterial) {
+  auto vertex = [&](uint32_t v) { return Eigen::Vector3d(m.mean[3 * v], m.mean[3 * v + 1], m.mean[3 * v + 2]); };
+  const Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+  std::vector<char> drop(m.materials.size(), 0);
+  std::vector<uint32_t> pupil;
+  for (const double side : {-1.0, 1.0}) {  // the eyes lie either side of x = 0
+    auto onSide = [&](size_t t) { return side * vertex(m.triangles[3 * t]).x() > 0; };
+    std::vector<uint32_t> ball;
+    for (size_t t = 0; t < m.materials.size(); ++t) {
+      if (onSide(t) && m.materials[t] == FaceMaterial::kIris) {
+        ball.insert(ball.end(), {m.triangles[3 * t], m.triangles[3 * t + 1], m.triangles[3 * t + 2]});
+      }
+    }
+    if (ball.size() < 12) continue;
+    // |p|^2 = 2 c.p + k, linear in (c, k).
+    Eigen::MatrixXd a(Eigen::Index(ball.size()), 4);
+    Eigen::VectorXd b(Eigen::Index(ball.size()));
+    for (size_t i = 0; i < ball.size(); ++i) {
+      const Eigen::Vector3d p = vertex(ball[i]);
+      a.row(Eigen::Index(i)) << 2 * p.x(), 2 * p.y(), 2 * p.z(), 1;
+      b[Eigen::Index(i)] = p.squaredNorm();
+    }
+    const Eigen::Vector3d centre = a.colPivHouseholderQr().solve(b).head<3>();
+    auto radial = [&](const Eigen::Vector3d& p) { return ((p - centre) - (p - centre).dot(axis) * axis).norm(); };
+    auto front = [&](const Eigen::Vector3d& p) { return (p - centre).dot(axis) > 0; };
+    for (size_t t = 0; t < m.materials.size(); ++t) {
+      if (!onSide(t)) continue;
+      const Eigen::Vector3d c = (vertex(m.triangles[3 * t]) + vertex(m.triangles[3 * t + 1]) + vertex(m.triangles[3 * t + 2])) / 3;
+      if (m.materials[t] == FaceMaterial::kSclera && front(c) && radial(c) < kCorneaRadiusMm) drop[t] = 1;
+    }
+    for (uint32_t v = 0; v < uint32_t(vertexMaterial.size()); ++v) {
+      if (vertexMaterial[v] != FaceMaterial::kIris || side * vertex(v).x() <= 0) continue;
+      const Eigen::Vector3d p = vertex(v);
+      // The ball is open at the pupil: what shows through it is the ball's
+      // back (nothing else sees it: the outer shell covers the ball but for
+      // the cornea), so all of the back is the pupil's dark.
+      if (!front(p) || radial(p) < kPupilRadiusMm) pupil.push_back(v);
+      if (front(p) && radial(p) >= kIrisRadiusMm) vertexMaterial[v] = FaceMaterial::kSclera;
+    }
+  }
+  size_t kept = 0;
+  for (size_t t = 0; t < m.materials.size(); ++t) {
+    if (drop[t]) continue;
+    std::copy_n(&m.triangles[3 * t], 3, &m.triangles[3 * kept]);
+    m.materials[kept++] = m.materials[t];
+  }
+  m.triangles.resize(3 * kept);
+  m.materials.resize(kept);
+  return pupil;
+}
+
 }  // namespace
 
 MorphableModel importIctFaceKit(const std::string& folder) {
@@ -129,6 +197,7 @@ MorphableModel importIctFaceKit(const std::string& folder) {
   };
   m.mean.resize(3 * nv);
   gather(neutral.positions, m.mean.data());
+  const std::vector<uint32_t> pupil = openCorneas(m, vertexMaterial);
 
   auto loadModes = [&](const std::vector<std::string>& names, Eigen::MatrixXf& basis) {
     basis.resize(3 * nv, Eigen::Index(names.size()));
@@ -159,6 +228,7 @@ MorphableModel importIctFaceKit(const std::string& folder) {
   for (Eigen::Index i = 0; i < nv; ++i) {
     for (int k = 0; k < 3; ++k) m.albedo[size_t(i) * 3 + size_t(k)] = kAlbedo[int(vertexMaterial[size_t(i)])][k];
   }
+  for (uint32_t v : pupil) std::fill_n(&m.albedo[size_t(v) * 3], 3, 0.01f);
 
   // Regions. The lower face: face vertices below the nose tip, and the mouth.
   Eigen::Index noseTip = 0;
