@@ -284,6 +284,34 @@ TEST(IctImporter, EyesShowTheirIrises) {
   }
 }
 
+// A material the importer does not know renders in a colour that shows and
+// is named by `model info`; the kit's own twelve are all known.
+TEST(IctImporter, UnknownMaterialsShowAndAreNamed) {
+  POSETALK_NEED_ICT_FACEKIT(folder, POSETALK_SOURCE_DIR);
+  ScratchDir dir;
+  const std::filesystem::path kit = dir / "kit";
+  std::filesystem::create_directory(kit);
+  for (const auto& e : std::filesystem::directory_iterator(folder)) {
+    if (e.path().filename() != "generic_neutral_mesh.obj") std::filesystem::create_symlink(e.path(), kit / e.path().filename());
+  }
+  std::ifstream in(std::string(folder) + "/generic_neutral_mesh.obj");
+  std::ofstream out(kit / "generic_neutral_mesh.obj");
+  for (std::string l; std::getline(in, l);) out << (l == "usemtl M_BackHead" ? "usemtl M_Hat" : l) << "\n";
+  out.close();
+  const MorphableModel known = importIctFaceKit(folder);
+  EXPECT_TRUE(known.unknownMaterials.empty());
+  const MorphableModel m = importIctFaceKit(kit.string());
+  ASSERT_EQ(m.unknownMaterials, std::vector<std::string>{"M_Hat"});
+  int magenta = 0;
+  for (int v = 0; v < m.vertexCount(); ++v) magenta += m.albedo[size_t(v) * 3 + 1] < 0.1f && m.albedo[size_t(v) * 3] > 0.7f;
+  EXPECT_GT(magenta, 100);
+  saveModel(m, dir / "hat.ptm");
+  EXPECT_EQ(loadModel(dir / "hat.ptm").unknownMaterials, m.unknownMaterials);
+  const auto info = test::posetalk("model info " + test::quote(dir / "hat.ptm"));
+  ASSERT_EQ(info.exitCode, 0) << info.err;
+  EXPECT_NE(info.out.find("1 unknown to posetalk, rendered as skin in magenta: M_Hat"), std::string::npos) << info.out;
+}
+
 TEST(IctImporter, ForeignFoldersAreErrors) {
   ScratchDir dir;
   EXPECT_THROW(importIctFaceKit(dir.path()), Error);

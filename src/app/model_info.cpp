@@ -50,6 +50,10 @@ std::string describePtm(const std::string& path, uint64_t bytes) {
     line(out, "files", fmt::format("{} imported, SHA-256 (check with sha256sum -c):", m.sourceFiles.size()));
     for (const MorphableModel::SourceFile& f : m.sourceFiles) out += fmt::format("    {}  {}\n", f.sha256, f.name);
   }
+  if (!m.unknownMaterials.empty()) {
+    line(out, "materials", fmt::format("{} unknown to posetalk, rendered as skin in magenta: {}", m.unknownMaterials.size(),
+                                       joinNames(m.unknownMaterials, 20)));
+  }
   line(out, "vertices", std::to_string(m.vertexCount()));
   line(out, "triangles", std::to_string(m.triangleCount()));
   line(out, "size", fmt::format("{:.1f} x {:.1f} x {:.1f} mm (x, y, z); file {}", hi.x() - lo.x(), hi.y() - lo.y(),

@@ -33,6 +33,8 @@ struct Range {
 constexpr Range kFace{0, 9408}, kMouthSocket{11248, 13293}, kGumsTongue{14062, 17038},
     kTeeth{17039, 21450}, kEyeballs{21451, 24590};
 
+constexpr int kUnknownMaterial = -2;  // rendered as skin, in kFallbackAlbedo
+
 // The kit's materials; -1: a transparent overlay, not rendered.
 int materialFor(const std::string& name) {
   static const std::map<std::string, int> kMap = {
@@ -43,8 +45,11 @@ int materialFor(const std::string& name) {
       {"M_EyeLashes", int(FaceMaterial::kHair)},     {"M_LacrimalFluid", -1},
       {"M_EyeBlend", -1},                            {"M_EyeOcclusion", -1}};
   auto it = kMap.find(name);
-  return it == kMap.end() ? int(FaceMaterial::kSkin) : it->second;
+  return it == kMap.end() ? kUnknownMaterial : it->second;
 }
+
+// A colour no face has, so that a material posetalk does not know shows.
+const float kFallbackAlbedo[3] = {0.8f, 0.05f, 0.8f};
 
 // Linear-RGB albedo per material, for a model without a texture.
 const float kAlbedo[kFaceMaterialCount][3] = {
@@ -175,8 +180,17 @@ MorphableModel importIctFaceKit(const std::string& folder) {
     }
     return it->second;
   };
+  std::vector<char> unknownVertex;
   for (size_t f = 0; f < neutral.faceCount(); ++f) {
-    const int material = materialFor(neutral.materials[neutral.faceMaterial[f]]);
+    const std::string& name = neutral.materials[neutral.faceMaterial[f]];
+    int material = materialFor(name);
+    const bool unknown = material == kUnknownMaterial;
+    if (unknown) {
+      material = int(FaceMaterial::kSkin);
+      if (std::find(m.unknownMaterials.begin(), m.unknownMaterials.end(), name) == m.unknownMaterials.end()) {
+        m.unknownMaterials.push_back(name);
+      }
+    }
     if (material < 0) continue;
     const uint32_t a = neutral.faceStart[f], n = neutral.faceStart[f + 1] - a;
     std::vector<uint32_t> ids;
@@ -186,7 +200,8 @@ MorphableModel importIctFaceKit(const std::string& folder) {
       m.materials.push_back(FaceMaterial(material));
     }
     vertexMaterial.resize(original.size(), FaceMaterial::kSkin);
-    for (uint32_t id : ids) vertexMaterial[id] = FaceMaterial(material);
+    unknownVertex.resize(original.size(), 0);
+    for (uint32_t id : ids) vertexMaterial[id] = FaceMaterial(material), unknownVertex[id] = unknown;
   }
   const auto nv = Eigen::Index(original.size());
 
@@ -229,6 +244,9 @@ MorphableModel importIctFaceKit(const std::string& folder) {
     for (int k = 0; k < 3; ++k) m.albedo[size_t(i) * 3 + size_t(k)] = kAlbedo[int(vertexMaterial[size_t(i)])][k];
   }
   for (uint32_t v : pupil) std::fill_n(&m.albedo[size_t(v) * 3], 3, 0.01f);
+  for (Eigen::Index i = 0; i < nv; ++i) {
+    if (unknownVertex[size_t(i)]) std::copy_n(kFallbackAlbedo, 3, &m.albedo[size_t(i) * 3]);
+  }
 
   // Regions. The lower face: face vertices below the nose tip, and the mouth.
   Eigen::Index noseTip = 0;

@@ -59,6 +59,7 @@ void saveModel(const MorphableModel& m, const std::string& path) {
   if (!m.sourceFiles.empty()) {
     for (const MorphableModel::SourceFile& f : m.sourceFiles) meta["source_files"].push_back({{"name", f.name}, {"sha256", f.sha256}});
   }
+  if (!m.unknownMaterials.empty()) meta["unknown_materials"] = m.unknownMaterials;
   meta["vertices"] = m.vertexCount();
   meta["triangles"] = m.triangleCount();
   meta["identity_names"] = m.identityNames;
@@ -94,6 +95,14 @@ void readArrays(const std::string& path, const std::string& b, uint32_t jsonByte
   m.source = meta.value("source", "");
   if (meta.contains("source_files")) {
     for (const auto& f : meta.at("source_files")) m.sourceFiles.push_back({f.at("name"), f.at("sha256")});
+  }
+  if (meta.contains("unknown_materials")) {
+    const nlohmann::json& u = meta.at("unknown_materials");
+    if (!u.is_array() || u.size() > 1000) fail("{}: damaged metadata (unknown_materials)", path);
+    for (const auto& n : u) {
+      if (!n.is_string()) fail("{}: damaged metadata (unknown_materials)", path);
+      m.unknownMaterials.push_back(n.get<std::string>());
+    }
   }
   m.identityNames = meta.at("identity_names").get<std::vector<std::string>>();
   m.expressionNames = meta.at("expression_names").get<std::vector<std::string>>();

@@ -38,6 +38,10 @@ struct MorphableModel {
     std::string name, sha256;
   };
   std::vector<SourceFile> sourceFiles;
+  // Materials of the source that posetalk does not know: they render as
+  // skin in a fallback colour that shows (magenta), and `model info` names
+  // them.
+  std::vector<std::string> unknownMaterials;
 
   Eigen::VectorXf mean;             // 3V: x0 y0 z0 x1 ...
   Eigen::MatrixXf identityBasis;    // 3V x identity modes
