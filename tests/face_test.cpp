@@ -269,10 +269,9 @@ TEST(IctImporter, EyesShowTheirIrises) {
       const double det = e1.dot(p);
       if (std::abs(det) < 1e-12) continue;
       const Eigen::Vector3d s = origin - a;
-      const double u = s.dot(p) / det, q = 0;
+      const double u = s.dot(p) / det;
       const Eigen::Vector3d qv = s.cross(e1);
       const double w = dir.dot(qv) / det, d = e2.dot(qv) / det;
-      (void)q;
       if (u < 0 || w < 0 || u + w > 1 || d <= 0 || d >= nearest) continue;
       nearest = d, hit = t;
     }

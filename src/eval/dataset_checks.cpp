@@ -307,6 +307,19 @@ SeparabilityScore checkSpeakerSeparability(const std::string& dir, const Dataset
   return score;
 }
 
+// The runs [begin, end) of v that equal `value`.
+static std::vector<std::pair<size_t, size_t>> runsOf(const std::vector<bool>& v, bool value) {
+  std::vector<std::pair<size_t, size_t>> out;
+  for (size_t t = 0; t < v.size();) {
+    if (v[t] != value) { ++t; continue; }
+    size_t e = t;
+    while (e < v.size() && v[e] == value) ++e;
+    out.push_back({t, e});
+    t = e;
+  }
+  return out;
+}
+
 std::vector<HeadMotionStatistics> headMotionStatistics(const std::string& datasetDir, const DatasetInfo& info) {
   constexpr double kDeg = 180.0 / M_PI;
   const double fps = info.fps();
@@ -331,22 +344,19 @@ std::vector<HeadMotionStatistics> headMotionStatistics(const std::string& datase
       std::vector<bool> speech(n);
       for (size_t t = 0; t < n; ++t) speech[t] = energy[t] > floorDb + 15;
       // Silences shorter than 0.15 s are inside a phrase (a stop's closure).
-      for (size_t t = 0; t < n;) {
-        if (speech[t]) { ++t; continue; }
-        size_t e = t;
-        while (e < n && !speech[e]) ++e;
+      for (const auto& [t, e] : runsOf(speech, false)) {
         if (t > 0 && e < n && e - t < gapFrames) std::fill(speech.begin() + long(t), speech.begin() + long(e), true);
-        t = e;
       }
-      auto rotation = [&](size_t t) {
-        return (Eigen::AngleAxisd(angle(t, 0) / kDeg, Eigen::Vector3d::UnitX()) *
-                Eigen::AngleAxisd(angle(t, 1) / kDeg, Eigen::Vector3d::UnitY()) *
-                Eigen::AngleAxisd(angle(t, 2) / kDeg, Eigen::Vector3d::UnitZ())).toRotationMatrix();
-      };
+      std::vector<Eigen::Matrix3d> rotation(n);
+      for (size_t t = 0; t < n; ++t) {
+        rotation[t] = (Eigen::AngleAxisd(angle(t, 0) / kDeg, Eigen::Vector3d::UnitX()) *
+                       Eigen::AngleAxisd(angle(t, 1) / kDeg, Eigen::Vector3d::UnitY()) *
+                       Eigen::AngleAxisd(angle(t, 2) / kDeg, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+      }
       for (size_t t = 0; t < n; ++t) {
         if (!speech[t]) continue;
         ++speechFrames;
-        if (t > 0 && speech[t - 1]) speeds.push_back(Eigen::AngleAxisd(rotation(t - 1).transpose() * rotation(t)).angle() * kDeg * fps);
+        if (t > 0 && speech[t - 1]) speeds.push_back(Eigen::AngleAxisd(rotation[t - 1].transpose() * rotation[t]).angle() * kDeg * fps);
         // A nod: a turn of the pitch angle, either way, 2 deg above its
         // lowest in the half second before and after it.
         if (t >= nodReach && t + nodReach < n) {
@@ -359,24 +369,19 @@ std::vector<HeadMotionStatistics> headMotionStatistics(const std::string& datase
           }
         }
       }
-      for (size_t t = 0; t < n;) {
-        if (!speech[t]) { ++t; continue; }
-        size_t e = t;
-        while (e < n && speech[e]) ++e;
-        if (e - t >= minPhrase) {
-          ++st.phrases;
-          for (int k = 0; k < 3; ++k) {
-            double sum = 0, sq = 0, lo = 1e9, hi = -1e9;
-            for (size_t u = t; u < e; ++u) {
-              const double x = angle(u, k);
-              sum += x, sq += x * x, lo = std::min(lo, x), hi = std::max(hi, x);
-            }
-            const double mean = sum / double(e - t);
-            st.phraseStd[k] += std::sqrt(std::max(0.0, sq / double(e - t) - mean * mean));
-            st.phraseRange[k] += hi - lo;
+      for (const auto& [t, e] : runsOf(speech, true)) {
+        if (e - t < minPhrase) continue;
+        ++st.phrases;
+        for (int k = 0; k < 3; ++k) {
+          double sum = 0, sq = 0, lo = 1e9, hi = -1e9;
+          for (size_t u = t; u < e; ++u) {
+            const double x = angle(u, k);
+            sum += x, sq += x * x, lo = std::min(lo, x), hi = std::max(hi, x);
           }
+          const double mean = sum / double(e - t);
+          st.phraseStd[k] += std::sqrt(std::max(0.0, sq / double(e - t) - mean * mean));
+          st.phraseRange[k] += hi - lo;
         }
-        t = e;
       }
     }
     for (int k = 0; k < 3; ++k) {

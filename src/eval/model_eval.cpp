@@ -43,9 +43,12 @@ struct Sums {
   size_t n = 0;
   void add(const std::vector<float>& fake, const std::vector<float>& real) {
     const size_t t = real.size() / 6;
-    for (size_t i = 0; i < t * 6; ++i) dims[i % 6] += std::pow(double(fake[i]) - real[i], 2) / double(t);
     double p = 0, m = 0;
-    for (size_t i = 0; i < t * 6; ++i) p += std::pow(double(fake[i]) - real[i], 2);
+    for (size_t i = 0; i < t * 6; ++i) {
+      const double e = std::pow(double(fake[i]) - real[i], 2);
+      p += e;
+      dims[i % 6] += e / double(t);
+    }
     for (size_t d = 0; d < 6; ++d) p += std::pow(double(fake[d]) - real[d], 2) * double(t);  // the initial-pose term
     for (size_t i = 6; i < t * 6; ++i) m += std::pow((double(fake[i]) - fake[i - 6]) - (double(real[i]) - real[i - 6]), 2);
     pose += p / double(t * 6);
