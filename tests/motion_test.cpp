@@ -558,6 +558,77 @@ TEST(PosePostfilter, CalibrationGivesTheRealSpreadAndSpeed) {
   EXPECT_TRUE(still.solve().identity());
 }
 
+TEST(PosePostfilter, BlendingTheMeanTakeFollowsTheTruthAndKeepsTakesApart) {
+  // The speech predicts half of each window's real motion (the mean take);
+  // each take adds a motion of its own the truth does not follow.
+  auto plus = [](std::vector<float> a, const std::vector<float>& b) {  // b relative to its first frame
+    for (size_t i = 0; i < a.size(); ++i) a[i] += b[i] - b[i % 6];
+    return a;
+  };
+  struct Window {
+    std::vector<float> real, mean;
+    std::array<std::vector<float>, 2> takes;
+  };
+  std::vector<Window> windows;
+  PostfilterSums single, blended;
+  for (int w = 0; w < 8; ++w) {
+    Window win;
+    win.real = slowAndFast(256, 1, 0.1, 0.7 * w);
+    win.mean.resize(win.real.size());
+    for (size_t i = 0; i < win.mean.size(); ++i) win.mean[i] = float(win.real[i % 6] + 0.5 * (win.real[i] - win.real[i % 6]));
+    for (int i = 0; i < 2; ++i) {
+      win.takes[size_t(i)] = plus(win.mean, slowAndFast(256, 0.6, 0.15, 0.7 * w + 2.1 + i));
+      single.add(win.takes[size_t(i)], win.real, 30);
+      blended.add(win.takes[size_t(i)], win.real, 30, &win.mean);
+    }
+    windows.push_back(std::move(win));
+  }
+  const PosePostfilter one = single.solve(), blend = blended.solve();
+  EXPECT_EQ(one.meanTakes, 0);
+  EXPECT_EQ(blend.meanTakes, kMeanTakes);
+  EXPECT_FALSE(blend.identity());
+  // Equal gains for both sources are the single-source filter: the bands are linear.
+  PosePostfilter same = one;
+  same.meanTakes = 1;
+  same.departureGains = same.gains;
+  std::vector<float> a = windows[0].takes[0], b = a;
+  applyPostfilter(one, 30, a.data(), 256);
+  applyPostfilter(same, 30, b.data(), 256, windows[0].mean.data());
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-5);
+  // Blended, the takes are closer to the truth than scaled alone, at the
+  // blend's spread, and two takes still differ.
+  double errorOne = 0, errorBlend = 0;
+  std::array<double, 6> spread{}, realSpread{}, apart{};
+  for (Window& win : windows) {
+    std::array<std::vector<float>, 2> out;
+    for (size_t i = 0; i < 2; ++i) {
+      std::vector<float> x = win.takes[i];
+      applyPostfilter(one, 30, x.data(), 256);
+      out[i] = win.takes[i];
+      applyPostfilter(blend, 30, out[i].data(), 256, win.mean.data());
+      EXPECT_EQ(std::vector<float>(out[i].begin(), out[i].begin() + 6), std::vector<float>(win.real.begin(), win.real.begin() + 6))
+          << "the first frame stays";
+      for (size_t j = 0; j < x.size(); ++j) {
+        errorOne += std::pow(x[j] - win.real[j], 2);
+        errorBlend += std::pow(out[i][j] - win.real[j], 2);
+      }
+      for (size_t k = 0; k < 6; ++k) {
+        spread[k] += windowedSpread(out[i].data(), 256, k, 256);
+        realSpread[k] += windowedSpread(win.real.data(), 256, k, 256);
+      }
+    }
+    for (size_t j = 0; j < out[0].size(); ++j) apart[j % 6] += std::abs(out[0][j] - out[1][j]) / 256;
+  }
+  EXPECT_LT(errorBlend, 0.7 * errorOne);
+  for (size_t k = 0; k < 6; ++k) {
+    const double ratio = std::sqrt(spread[k] / realSpread[k]);
+    EXPECT_NEAR(ratio, blendSpread(k), 0.1) << "dimension " << k;
+    // Over the real spread: at least what the departure's share gives.
+    EXPECT_GT(apart[k] / double(windows.size()) / std::sqrt(realSpread[k] / double(2 * windows.size())), 0.3)
+        << "dimension " << k;
+  }
+}
+
 TEST(PosePostfilter, TheTakesLevelMovesTowardsThePersonsSpread) {
   // Identity gains, a level target per dimension over 256-frame windows.
   PosePostfilter f;

@@ -252,9 +252,9 @@ TEST(ModelInfo, DescribesTheShippedModels) {
   };
   for (const Case& c : std::vector<Case>{
            {"posegan-ada.pose",
-            {"  kind        posegan: PoseGAN", "  version     4 (a POSETALK-POSE-MODEL file", "`posetalk train posegan`",
+            {"  kind        posegan: PoseGAN", "  version     5 (a POSETALK-POSE-MODEL file", "`posetalk train posegan`",
              "  made by     posetalk ", "  config      adversarial true, feature_dims 44, noise_dims 4", "  hears       posetalk-phonetic-v1, 44 columns at 30 fps",
-             "  speakers    1: ada\n", "  postfilter  motion gains per band calibrated for 1 of 1 speakers, each take's level brought towards the speaker's",
+             "  speakers    1: ada\n", "  postfilter  motion gains per band calibrated for 1 of 1 speakers, each take's level brought towards the speaker's, the mean take blended in for 1",
              "  training    20 epochs on dataset speakers, best epoch", "  size        1.9 MB ("}},
            {"cnn.pose", {"  kind        cnn: the CNN baseline", "`posetalk train posegan --no-gan`", "  speakers    5: ada, boris, chen, dana, emil\n"}},
            {"pgface.face",

@@ -77,9 +77,10 @@ void addModelCommands(CLI::App& model) {
     CLI::App* cmd = model.add_subcommand(
         "calibrate",
         "Fit a PoseGAN model's motion postfilter again (docs/learning.md): for each of its speakers\n"
-        "in the dataset, a gain per pose dimension for slow motion (turns, nods) and one for fast, so\n"
-        "that on the speaker's training and validation clips (not the test split) the head moves as\n"
-        "much and as fast as the real one.\n"
+        "in the dataset and each pose dimension, gains from slow motion (turns, nods) to fast that\n"
+        "blend the mean of 32 takes (what the speech predicts) with the take's own departure from it\n"
+        "(what it leaves open), so that on the speaker's training and validation clips (not the test\n"
+        "split) the head moves nearly as much and as fast as the real one and follows it closely.\n"
         "`train posegan` and `finetune` do this themselves; this is for models made before it (or on\n"
         "other data). The weights are unchanged; --seed picks the four takes it measures.");
     cmd->add_option("model", o->model, "A .pose file from `posetalk train posegan` (with noise)")->required();
@@ -89,11 +90,18 @@ void addModelCommands(CLI::App& model) {
       const PoseModelInfo info = calibratePoseModel(o->model, o->data, globalOptions().seed, o->output);
       if (ProgressBar::quiet()) return;
       for (const PoseModelSpeaker& s : info.speakers) {
-        std::string line = s.name + ": gains from the fastest band to the slowest:";
+        std::string line = s.name + (s.postfilter.meanTakes > 0
+                                         ? ": gains from the fastest band to the slowest, the mean take's | the departure's:"
+                                         : ": gains from the fastest band to the slowest:");
         const char* axes[] = {"pitch", "yaw", "roll"};
+        const bool blend = s.postfilter.meanTakes > 0;
         for (size_t k = 0; k < 3; ++k) {
           line += std::string(" ") + axes[k];
           for (double g : s.postfilter.gains[k]) line += fmt::format(" {:.2f}", g);
+          if (blend) {  // the mean take's gains, then the departure's
+            line += " |";
+            for (double g : s.postfilter.departureGains[k]) line += fmt::format(" {:.2f}", g);
+          }
           line += k < 2 ? ";" : "";
         }
         std::fprintf(stderr, "%s\n", line.c_str());

@@ -152,17 +152,20 @@ std::string describeLearned(const std::string& path, const std::string& magic) {
     std::vector<std::string> names;
     for (const json& s : j["speakers"]) names.push_back(textField(s, "name", "?"));
     line(out, "speakers", fmt::format("{}: {}", names.size(), joinNames(names, 20)));
-    size_t filtered = 0, levelled = 0;
+    size_t filtered = 0, levelled = 0, blended = 0;
     for (const json& s : j["speakers"]) {
       filtered += s.is_object() && s.contains("postfilter");
-      levelled += s.is_object() && s.contains("postfilter") && s["postfilter"].is_object() && s["postfilter"].contains("spread");
+      const bool object = s.is_object() && s.contains("postfilter") && s["postfilter"].is_object();
+      levelled += object && s["postfilter"].contains("spread");
+      blended += object && s["postfilter"].contains("mean_takes");
     }
     if (filtered > 0) {
-      line(out, "postfilter", fmt::format("motion gains per band calibrated for {} of {} speakers{} (`model calibrate`)",
+      line(out, "postfilter", fmt::format("motion gains per band calibrated for {} of {} speakers{}{} (`model calibrate`)",
                                           filtered, names.size(),
                                           levelled == filtered ? ", each take's level brought towards the speaker's"
                                           : levelled > 0       ? fmt::format(", the take's level for {}", levelled)
-                                                               : ""));
+                                                               : "",
+                                          blended > 0 ? fmt::format(", the mean take blended in for {}", blended) : ""));
     }
   }
   if (j.contains("training") && j["training"].is_object()) {

@@ -2,14 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace posetalk {
 
 PosePostfilter::PosePostfilter() {
   for (auto& g : gains) g.fill(1.0);
+  for (auto& g : departureGains) g.fill(1.0);
 }
 
 bool PosePostfilter::identity() const {
+  if (meanTakes > 0) return false;
   for (const auto& g : gains) {
     for (double v : g) {
       if (v != 1) return false;
@@ -103,9 +106,24 @@ double windowedSpread(const float* poses, size_t frames, size_t k, size_t window
   return sum / double(count);
 }
 
-void applyPostfilter(const PosePostfilter& filter, double fps, float* poses, size_t frames) {
+void applyPostfilter(const PosePostfilter& filter, double fps, float* poses, size_t frames, const float* mean) {
   if (frames == 0) return;
-  if (!filter.identity()) {
+  if (filter.meanTakes > 0) {
+    if (!mean) throw std::logic_error("applyPostfilter: a blending postfilter needs the mean take");
+    for (size_t k = 0; k < 6; ++k) {
+      std::vector<double> m = column(mean, frames, k), departure = column(poses, frames, k);
+      for (size_t t = 0; t < frames; ++t) departure[t] -= m[t];
+      const std::vector<std::vector<double>> mb = motionBands(m, filter, fps), db = motionBands(departure, filter, fps);
+      const double origin = poses[k];
+      for (size_t t = 0; t < frames; ++t) {
+        double v = origin;
+        for (size_t b = 0; b < kPostfilterBands; ++b) {
+          v += filter.gains[k][b] * mb[b][t] + filter.departureGains[k][b] * db[b][t];
+        }
+        poses[t * 6 + k] = float(v);
+      }
+    }
+  } else if (!filter.identity()) {
     for (size_t k = 0; k < 6; ++k) {
       const std::vector<std::vector<double>> bands = motionBands(column(poses, frames, k), filter, fps);
       const double origin = poses[k];
@@ -138,9 +156,12 @@ void applyPostfilter(const PosePostfilter& filter, double fps, float* poses, siz
   }
 }
 
-void PostfilterSums::add(const std::vector<float>& g, const std::vector<float>& r, double fps) {
-  const size_t n = std::min(g.size(), r.size()) / 6;
+void PostfilterSums::add(const std::vector<float>& g, const std::vector<float>& r, double fps,
+                         const std::vector<float>* mean) {
+  size_t n = std::min(g.size(), r.size()) / 6;
+  if (mean) n = std::min(n, mean->size() / 6);
   if (n < 2) return;
+  withMean = mean != nullptr;
   const PosePostfilter bandsOnly;
   for (size_t k = 0; k < 6; ++k) {
     auto gb = motionBands(column(g.data(), n, k), bandsOnly, fps);
@@ -156,14 +177,82 @@ void PostfilterSums::add(const std::vector<float>& g, const std::vector<float>& 
       for (size_t c = 0; c < kPostfilterBands; ++c) generatedCross[k][b][c] += dot(gb[b], gb[c]);
     }
     realTotal[k] += dot(total, total);
+    if (!mean) continue;
+    // The sources: the mean take's bands, then the departure's (the take's
+    // bands minus the mean's: the bands are linear).
+    auto sources = motionBands(column(mean->data(), n, k), bandsOnly, fps);
+    for (size_t b = 0; b < kPostfilterBands; ++b) {
+      sources[b] = centred(std::move(sources[b]));
+      std::vector<double> departure(n);
+      for (size_t t = 0; t < n; ++t) departure[t] = gb[b][t] - sources[b][t];
+      sources.push_back(std::move(departure));
+    }
+    for (size_t i = 0; i < kSources; ++i) {
+      realSource[k][i] += dot(rb[i % kPostfilterBands], sources[i]);
+      for (size_t j = 0; j < kSources; ++j) sourceCross[k][i][j] += dot(sources[i], sources[j]);
+    }
   }
   ++windows;
   frames += n;
   windowFrames = std::max(windowFrames, n);
 }
 
+namespace {
+
+// The blend of PostfilterSums::solve() for one dimension k: per band the
+// spread S = blendSpread(k)^2 x the real band's goes to the mean take and the
+// departure in the shares that maximize the output's product with the
+// truth, a Cym + c Cyr on a^2 Vm + c^2 Vd = S (taking the two sources as
+// uncorrelated): share_d = (Cyr^2 / Vd) / (Cym^2 / Vm + Cyr^2 / Vd), a source
+// against the truth counting 0, the departure's share at least
+// kBlendNoiseShare. Then all gains times the one factor that makes the whole
+// spread blendSpread(k) of the real one's (the sources' cross terms included).
+void solveBlend(const PostfilterSums& s, size_t k, PosePostfilter& f) {
+  constexpr size_t B = kPostfilterBands;
+  std::array<double, PostfilterSums::kSources> w{};
+  const double spread = blendSpread(k);
+  for (size_t b = 0; b < B; ++b) {
+    const double vm = s.sourceCross[k][b][b], vd = s.sourceCross[k][B + b][B + b];
+    const double target = spread * spread * s.real[k][b];
+    if (!(target > 1e-20)) continue;  // the real head never moves at this speed
+    const double qm = vm > 1e-20 && s.realSource[k][b] > 0 ? s.realSource[k][b] * s.realSource[k][b] / vm : 0;
+    const double qd = vd > 1e-20 && s.realSource[k][B + b] > 0 ? s.realSource[k][B + b] * s.realSource[k][B + b] / vd : 0;
+    double share = qm + qd > 0 ? qd / (qm + qd) : 0.5;  // neither follows the truth: half each
+    share = std::max(share, kBlendNoiseShare);
+    if (!(vm > 1e-20)) share = 1;
+    if (!(vd > 1e-20)) share = 0;
+    if (vm > 1e-20) w[b] = std::sqrt((1 - share) * target / vm);
+    if (vd > 1e-20) w[B + b] = std::sqrt(share * target / vd);
+  }
+  double spreadAfter = 0;
+  for (size_t i = 0; i < w.size(); ++i) {
+    for (size_t j = 0; j < w.size(); ++j) spreadAfter += w[i] * w[j] * s.sourceCross[k][i][j];
+  }
+  const double wanted = spread * spread * s.realTotal[k];
+  const double factor = spreadAfter > 1e-20 && wanted > 1e-20 ? std::sqrt(wanted / spreadAfter) : 1.0;
+  for (size_t b = 0; b < B; ++b) {
+    f.gains[k][b] = std::clamp(w[b] * factor, 0.0, 4.0);
+    f.departureGains[k][b] = std::clamp(w[B + b] * factor, 0.0, 4.0);
+  }
+}
+
+}  // namespace
+
 PosePostfilter PostfilterSums::solve() const {
   PosePostfilter f;
+  if (withMean) {
+    f.meanTakes = kMeanTakes;
+    for (size_t k = 0; k < 6; ++k) {
+      solveBlend(*this, k, f);
+      // The level stays the person's whole spread: it acts on takes of two
+      // windows or more only, on speech unlike the training's (recorded
+      // voices), where the generator moves less; at blendSpread, dana's yaw
+      // on recorded speech fell to 0.70 of her own.
+      if (frames > 0) f.spread[k] = std::sqrt(realTotal[k] / double(frames));
+    }
+    f.spreadWindow = int(windowFrames);
+    return f;
+  }
   for (size_t k = 0; k < 6; ++k) {
     std::array<double, kPostfilterBands>& g = f.gains[k];
     for (size_t b = 0; b < kPostfilterBands; ++b) {

@@ -145,6 +145,10 @@ json infoToJson(const PoseModelInfo& m) {
         js["postfilter"]["spread"] = s.postfilter.spread;
         js["postfilter"]["spread_window"] = s.postfilter.spreadWindow;
       }
+      if (s.postfilter.meanTakes > 0) {
+        js["postfilter"]["mean_takes"] = s.postfilter.meanTakes;
+        js["postfilter"]["departure_gains"] = s.postfilter.departureGains;
+      }
     }
     speakers.push_back(js);
   }
@@ -178,16 +182,24 @@ PoseModelInfo infoFromJson(const json& j, const std::string& file) {
         if (!(sigmas[b] > 0 && sigmas[b] < 60)) fail("{}: speakers[{}].postfilter.sigmas_s: expected 0 to 60 s", file, i);
         sp.postfilter.sigmas[b] = sigmas[b];
       }
-      const json& gains = f.raw("gains");
-      bool ok = gains.is_array() && gains.size() == 6;
-      for (size_t k = 0; ok && k < 6; ++k) {
-        ok = gains[k].is_array() && gains[k].size() == kPostfilterBands;
-        for (size_t b = 0; ok && b < kPostfilterBands; ++b) {
-          ok = gains[k][b].is_number() && gains[k][b].get<double>() > 0 && gains[k][b].get<double>() < 100;
-          if (ok) sp.postfilter.gains[k][b] = gains[k][b].get<double>();
+      // Version 5: the mean take's and the departure's gains; a blend may give a source nothing.
+      if (f.has("mean_takes")) sp.postfilter.meanTakes = f.integer("mean_takes", 1, 64);
+      const bool blend = sp.postfilter.meanTakes > 0;
+      auto readGains = [&](const char* key, std::array<std::array<double, kPostfilterBands>, 6>& to) {
+        const json& gains = f.raw(key);
+        bool ok = gains.is_array() && gains.size() == 6;
+        for (size_t k = 0; ok && k < 6; ++k) {
+          ok = gains[k].is_array() && gains[k].size() == kPostfilterBands;
+          for (size_t b = 0; ok && b < kPostfilterBands; ++b) {
+            ok = gains[k][b].is_number() && (blend ? gains[k][b].get<double>() >= 0 : gains[k][b].get<double>() > 0) &&
+                 gains[k][b].get<double>() < 100;
+            if (ok) to[k][b] = gains[k][b].get<double>();
+          }
         }
-      }
-      if (!ok) fail("{}: speakers[{}].postfilter.gains: expected 6 rows of {} gains between 0 and 100", file, i, kPostfilterBands);
+        if (!ok) fail("{}: speakers[{}].postfilter.{}: expected 6 rows of {} gains between 0 and 100", file, i, key, kPostfilterBands);
+      };
+      readGains("gains", sp.postfilter.gains);
+      if (blend) readGains("departure_gains", sp.postfilter.departureGains);
       if (f.has("spread")) {  // version 4: the take's level
         const std::vector<float> spread = f.numbers("spread", 6);
         for (size_t k = 0; k < 6; ++k) {
@@ -504,12 +516,14 @@ PoseModelInfo calibratePoseModel(const std::string& modelPath, const std::string
                              a.features.data.begin() + long((b + window) * a.features.cols()));
         std::vector<float> real(a.poses.data.begin() + long(b * 6), a.poses.data.begin() + long((b + window) * 6));
         const HeadPose start{real[0], real[1], real[2], real[3], real[4], real[5]};
+        auto rowsOf = [](const std::vector<HeadPose>& poses) {
+          std::vector<float> v;
+          for (const HeadPose& h : poses) v.insert(v.end(), {h.pitch, h.yaw, h.roll, h.tx, h.ty, h.tz});
+          return v;
+        };
+        const std::vector<float> mean = rowsOf(generator.meanTake(features, sp.name, &start, kMeanTakes));
         for (uint64_t take = 0; take < 4; ++take) {
-          std::vector<float> generated;
-          for (const HeadPose& h : generator.generate(features, sp.name, &start, seed + take, false)) {
-            generated.insert(generated.end(), {h.pitch, h.yaw, h.roll, h.tx, h.ty, h.tz});
-          }
-          sums.add(generated, real, info.fps());
+          sums.add(rowsOf(generator.generate(features, sp.name, &start, seed + take, false)), real, info.fps(), &mean);
         }
       }
     }
@@ -531,6 +545,44 @@ struct PoseGenerator::Impl {
   PoseModelInfo info;
   Generator g{nullptr};
   std::string path;
+
+  struct Speech;
+  Speech prepare(const NpyArray& features, const std::string& speaker, const HeadPose* start) const;
+  torch::Tensor noise(const Speech& sp, uint64_t seed, const std::string& stream, int64_t batch) const;
+  torch::Tensor mean(const Speech& sp, int count);
+  std::vector<HeadPose> denormalized(const Speech& sp, const torch::Tensor& rows) const;
+
+  // Takes [B, 6, total] of the normalized audio [D, total] from the
+  // normalized start pose p0 [1, 6], one per noise sequence [B, C, total]
+  // (undefined: one take of a deterministic model).
+  // Windows overlap by a quarter: each next one starts from the pose the
+  // previous one generated at its start, and the overlap crossfades from the
+  // old frames to the new, so the joins are as smooth as the windows.
+  torch::Tensor takes(const torch::Tensor& audio, const torch::Tensor& start, const torch::Tensor& noise) {
+    const int64_t total = audio.size(1), window = info.config.window, batch = noise.defined() ? noise.size(0) : 1;
+    torch::Tensor out = torch::zeros({batch, 6, total});
+    torch::Tensor p0 = start.expand({batch, 6}).contiguous();
+    const int64_t overlap = window / 4;
+    int64_t done = 0;  // frames generated
+    while (done < total) {
+      const int64_t first = done == 0 ? 0 : std::min(done - overlap, total - window);
+      if (done > 0) p0 = out.select(2, first).clone();
+      const torch::Tensor y = g->forward(audio.narrow(1, first, window).unsqueeze(0).expand({batch, -1, -1}), p0,
+                                         noise.defined() ? noise.narrow(2, first, window) : torch::Tensor());
+      const int64_t shared = done - first;  // frames both windows generated
+      for (int64_t i = 0; i < shared; ++i) {
+        // The new window starts at the old one's pose and drifts from it, so
+        // the weight moves fastest where the two still agree: 1 - (1 - u)^2
+        // adds less speed at the join than a linear fade (with the noise
+        // input, two windows' takes of the same frames differ more).
+        const float u = float(i + 1) / float(shared + 1), w = 1 - (1 - u) * (1 - u);
+        out.select(2, first + i).mul_(1 - w).add_(y.select(2, i), w);
+      }
+      out.narrow(2, done, window - shared).copy_(y.narrow(2, shared, window - shared));
+      done = first + window;
+    }
+    return out;
+  }
 };
 
 PoseGenerator::PoseGenerator(const std::string& path) : impl_(std::make_unique<Impl>()) {
@@ -545,80 +597,105 @@ PoseGenerator::PoseGenerator(const std::string& path) : impl_(std::make_unique<I
 PoseGenerator::~PoseGenerator() = default;
 const PoseModelInfo& PoseGenerator::info() const { return impl_->info; }
 
-std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const std::string& speaker,
-                                              const HeadPose* start, uint64_t seed, bool postfilter) const {
-  const PoseModelInfo& m = impl_->info;
-  const PoseModelSpeaker* s = m.speaker(speaker);
-  if (!s) {
+// What every take of one speech shares: the speaker, the normalized audio
+// [D, total] (padded with the mean to one window), the normalized start
+// pose [1, 6].
+struct PoseGenerator::Impl::Speech {
+  const PoseModelSpeaker* speaker = nullptr;
+  torch::Tensor audio, p0;
+  int64_t frames = 0, total = 0;
+};
+
+PoseGenerator::Impl::Speech PoseGenerator::Impl::prepare(const NpyArray& features, const std::string& speaker,
+                                                         const HeadPose* start) const {
+  Speech sp;
+  sp.speaker = info.speaker(speaker);
+  if (!sp.speaker) {
     std::string known;
-    for (const PoseModelSpeaker& k : m.speakers) known += (known.empty() ? "" : ", ") + k.name;
+    for (const PoseModelSpeaker& k : info.speakers) known += (known.empty() ? "" : ", ") + k.name;
     fail("--speaker {}: the pose model knows {}", speaker, known);
   }
-  if (features.cols() != size_t(m.config.featureDims)) {
-    fail("features have {} dimensions, the pose model wants {}", features.cols(), m.config.featureDims);
+  if (features.cols() != size_t(info.config.featureDims)) {
+    fail("features have {} dimensions, the pose model wants {}", features.cols(), info.config.featureDims);
   }
-  const int64_t t = int64_t(features.rows()), window = m.config.window;
-  if (t == 0) return {};
+  const int64_t window = info.config.window;
+  sp.frames = int64_t(features.rows());
+  sp.total = std::max(sp.frames, window);
+  if (sp.frames == 0) return sp;
+  sp.audio = torchutil::normalizedColumns(features, info.featureMean, info.featureStd);  // [D, T]
+  if (sp.frames < window) sp.audio = torch::cat({sp.audio, torch::zeros({sp.audio.size(0), window - sp.frames})}, 1);
+  sp.p0 = torch::zeros({1, 6});  // the mean pose, normalized
+  if (start) {
+    const std::array<float, 6> v = sp.speaker->poses.normalize(*start);
+    sp.p0 = torch::tensor(std::vector<float>(v.begin(), v.end())).unsqueeze(0);
+  }
+  return sp;
+}
+
+// One noise sequence per take for the whole audio, drawn from the seed with
+// posetalk's portable generator (the same take on every system): the
+// windows slice it, so overlapping windows hear the same noise.
+torch::Tensor PoseGenerator::Impl::noise(const Speech& sp, uint64_t seed, const std::string& stream,
+                                         int64_t batch) const {
+  if (info.config.noiseDims == 0) return {};
+  const int64_t samples = sp.total / kPoseNoiseStride + 2;
+  return interpolateNoise(seededNoise(seed, stream, batch, info.config.noiseDims, samples), sp.total, 0);
+}
+
+// The mean take: kMeanTakes (or `count`) takes of fixed seeds in one batch,
+// the same motion under every --seed. Normalized, [6, total].
+torch::Tensor PoseGenerator::Impl::mean(const Speech& sp, int count) {
+  const torch::Tensor m = takes(sp.audio, sp.p0, noise(sp, 0, "posegan mean take", count)).mean(0);
+  // Damaged weights can load and still compute NaN: refuse it here, not as a video with no head.
+  if (!torch::isfinite(m).all().item<bool>()) fail("{}: the pose model's output is not finite (damaged weights?)", path);
+  return m;
+}
+
+std::vector<HeadPose> PoseGenerator::Impl::denormalized(const Speech& sp, const torch::Tensor& rows) const {
+  std::vector<HeadPose> poses(static_cast<size_t>(sp.frames));
+  const float* r = rows.data_ptr<float>();
+  for (int64_t i = 0; i < sp.frames; ++i) {
+    std::array<float, 6> v;
+    std::copy_n(r + i * 6, 6, v.begin());
+    poses[size_t(i)] = sp.speaker->poses.denormalize(v);
+  }
+  return poses;
+}
+
+std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const std::string& speaker,
+                                              const HeadPose* start, uint64_t seed, bool postfilter) const {
   // One thread: the same bytes for any --threads (a split reduction would
   // round differently), and inference is a few milliseconds a window.
   torchutil::setThreads(1);
   torch::NoGradGuard noGrad;
-  torch::Tensor audio = torchutil::normalizedColumns(features, m.featureMean, m.featureStd);  // [D, T]
-  if (t < window) audio = torch::cat({audio, torch::zeros({audio.size(0), window - t})}, 1);  // pad with the mean
-  const int64_t total = std::max(t, window);
-  torch::Tensor out = torch::zeros({6, total});
-  torch::Tensor p0 = torch::zeros({1, 6});  // the mean pose, normalized
-  if (start) {
-    const std::array<float, 6> v = s->poses.normalize(*start);
-    p0 = torch::tensor(std::vector<float>(v.begin(), v.end())).unsqueeze(0);
-  }
-  // Windows overlap by a quarter: each next one starts from the pose the
-  // previous one generated at its start, and the overlap crossfades from the
-  // old frames to the new, so the joins are as smooth as the windows.
-  // One noise sequence for the whole audio, drawn from the seed with
-  // posetalk's portable generator (the same take on every system): the
-  // windows slice it, so overlapping windows hear the same noise.
-  torch::Tensor noise;
-  if (m.config.noiseDims > 0) {
-    const int64_t samples = total / kPoseNoiseStride + 2;
-    noise = interpolateNoise(seededNoise(seed, "posegan noise", 1, m.config.noiseDims, samples), total, 0)[0];
-  }
-  const int64_t overlap = window / 4;
-  int64_t done = 0;  // frames generated
-  while (done < total) {
-    const int64_t first = done == 0 ? 0 : std::min(done - overlap, total - window);
-    if (done > 0) p0 = out.select(1, first).unsqueeze(0).clone();
-    const torch::Tensor y =
-        impl_->g->forward(audio.narrow(1, first, window).unsqueeze(0), p0,
-                          noise.defined() ? noise.narrow(1, first, window).unsqueeze(0) : torch::Tensor())[0];
-    const int64_t shared = done - first;  // frames both windows generated
-    for (int64_t i = 0; i < shared; ++i) {
-      // The new window starts at the old one's pose and drifts from it, so
-      // the weight moves fastest where the two still agree: 1 - (1 - u)^2
-      // adds less speed at the join than a linear fade (with the noise
-      // input, two windows' takes of the same frames differ more).
-      const float u = float(i + 1) / float(shared + 1), w = 1 - (1 - u) * (1 - u);
-      out.select(1, first + i).mul_(1 - w).add_(y.select(1, i), w);
-    }
-    out.narrow(1, done, window - shared).copy_(y.narrow(1, shared, window - shared));
-    done = first + window;
-  }
+  const Impl::Speech sp = impl_->prepare(features, speaker, start);
+  if (sp.frames == 0) return {};
+  const torch::Tensor out = impl_->takes(sp.audio, sp.p0, impl_->noise(sp, seed, "posegan noise", 1))[0];
   // Damaged weights can load and still compute NaN: refuse it here, not as a video with no head.
   if (!torch::isfinite(out).all().item<bool>()) {
     fail("{}: the pose model's output is not finite (damaged weights?)", impl_->path);
   }
   // The speaker's postfilter, on the normalized poses (its gains are per
   // dimension), relative to the first frame, so the start pose is kept.
-  torch::Tensor rows = out.narrow(1, 0, t).t().contiguous();  // [T, 6]
-  if (postfilter) applyPostfilter(s->postfilter, m.fps(), rows.data_ptr<float>(), size_t(t));
-  std::vector<HeadPose> poses(static_cast<size_t>(t));
-  const float* r = rows.data_ptr<float>();
-  for (int64_t i = 0; i < t; ++i) {
-    std::array<float, 6> v;
-    std::copy_n(r + i * 6, 6, v.begin());
-    poses[size_t(i)] = s->poses.denormalize(v);
+  torch::Tensor rows = out.narrow(1, 0, sp.frames).t().contiguous();  // [T, 6]
+  const PosePostfilter& filter = sp.speaker->postfilter;
+  if (postfilter && filter.meanTakes > 0) {
+    const torch::Tensor meanRows = impl_->mean(sp, filter.meanTakes).narrow(1, 0, sp.frames).t().contiguous();
+    applyPostfilter(filter, impl_->info.fps(), rows.data_ptr<float>(), size_t(sp.frames), meanRows.data_ptr<float>());
+  } else if (postfilter) {
+    applyPostfilter(filter, impl_->info.fps(), rows.data_ptr<float>(), size_t(sp.frames));
   }
-  return poses;
+  return impl_->denormalized(sp, rows);
+}
+
+std::vector<HeadPose> PoseGenerator::meanTake(const NpyArray& features, const std::string& speaker,
+                                              const HeadPose* start, int takes) const {
+  torchutil::setThreads(1);
+  torch::NoGradGuard noGrad;
+  const Impl::Speech sp = impl_->prepare(features, speaker, start);
+  if (sp.frames == 0) return {};
+  if (impl_->info.config.noiseDims == 0) fail("{}: a deterministic pose model has no mean take", impl_->path);
+  return impl_->denormalized(sp, impl_->mean(sp, takes).narrow(1, 0, sp.frames).t().contiguous());
 }
 
 }  // namespace posetalk

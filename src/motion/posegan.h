@@ -52,9 +52,10 @@
 
 namespace posetalk {
 
-// 2: the noise input; 3: the motion postfilter; 4: its take level (versions 1 and 2 still load,
-// unfiltered; version 3 without the level)
-constexpr int kPoseModelVersion = 4;
+// 2: the noise input; 3: the motion postfilter; 4: its take level; 5: its blend of the mean
+// take and the take's departure from it (versions 1 and 2 still load, unfiltered; version 3
+// without the level; 4 scaling the take alone)
+constexpr int kPoseModelVersion = 5;
 
 struct PoseGanConfig {
   int featureDims = 29;
@@ -154,6 +155,10 @@ class PoseGenerator {
   // speaker's calibrated postfilter.
   std::vector<HeadPose> generate(const NpyArray& features, const std::string& speaker,
                                  const HeadPose* start = nullptr, uint64_t seed = 0, bool postfilter = true) const;
+  // The mean of `takes` takes of fixed seeds (the same under every seed),
+  // unfiltered: what a blending postfilter (pose_postfilter.h) starts from.
+  std::vector<HeadPose> meanTake(const NpyArray& features, const std::string& speaker, const HeadPose* start,
+                                 int takes) const;
 
  private:
   struct Impl;
