@@ -166,6 +166,8 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
     // view; or camera.frame_height_mm: the height the view spans at the
     // head's distance (the "framing"); one of the two, default 330 mm.
     // Or camera.focal_px: the focal length in pixels (as a calibrated camera gives it).
+    // camera.orbit_deg: [yaw, pitch], the view round the person (scene.h):
+    // scenes/three-quarter.json is the default scene at [35, 0].
     Reader cam = top.object("camera");
     const int w = cam.integer("width", 16, 8192), h = cam.integer("height", 16, 8192);
     float fov = 0;
@@ -180,6 +182,18 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
       fov = float(2.0 * std::atan(0.5 * frame / scene.headDistance) * 180.0 / M_PI);
     }
     r.camera = PinholeCamera::fromFieldOfView(w, h, fov);
+    if (cam.has("orbit_deg")) {
+      const std::vector<float> orbit = cam.numbers("orbit_deg", 2);
+      if (!(std::abs(orbit[0]) <= 90) || !(std::abs(orbit[1]) <= 60)) {
+        fail("{}: camera.orbit_deg: expected [yaw, pitch] within 90 and 60 degrees, got [{}, {}]", file, orbit[0], orbit[1]);
+      }
+      const float deg = float(M_PI / 180);
+      const Eigen::Vector3f pivot(0, 0, scene.headDistance);
+      scene.view = Eigen::Translation3f(pivot) *
+                   (Eigen::AngleAxisf(orbit[1] * deg, Eigen::Vector3f::UnitX()) *
+                    Eigen::AngleAxisf(orbit[0] * deg, Eigen::Vector3f::UnitY())) *
+                   Eigen::Translation3f(-pivot);
+    }
   }
   if (top.has("samples")) r.samplesPerPixel = top.integer("samples", 1, 4096);  // per pixel
   if (top.has("adaptive_contrast")) r.adaptiveContrast = float(top.number("adaptive_contrast", 0, 1));
@@ -207,7 +221,13 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
     Reader sh = top.object("shoulders");
     const bool enabled = sh.has("enabled") ? sh.boolean("enabled") : true;
     const Eigen::Vector3f color = sh.has("color") ? sh.vec3("color") : Eigen::Vector3f(0.12f, 0.16f, 0.22f);
-    if (enabled) scene.shoulders = makeShoulders(scene.headDistance, color);
+    if (enabled) {
+      scene.shoulders = makeShoulders(scene.headDistance, color);
+      for (size_t i = 0; !scene.view.matrix().isIdentity(0) && i + 2 < scene.shoulders->positions.size(); i += 3) {
+        Eigen::Map<Eigen::Vector3f> v(&scene.shoulders->positions[i]);
+        v = scene.view * Eigen::Vector3f(v);
+      }
+    }
   }
   if (top.has("lights")) {
     Reader lights = top.object("lights");

@@ -19,6 +19,11 @@ struct Scene {
   float headDistance = 650.0f;    // mm: tz of the rest pose the camera frames
   std::optional<StaticMesh> backdrop;
   std::optional<StaticMesh> shoulders;
+  // camera.orbit_deg [yaw, pitch]: the camera and its lights moved round the
+  // person, about the head's rest position; in camera space that turns the
+  // head (every frame's pose) and the shoulders by this rotation, R = Rx(pitch)
+  // Ry(yaw) as a head pose's. The backdrop, a wall, stays. Identity: frontal.
+  Eigen::Affine3f view = Eigen::Affine3f::Identity();
   // material.texture: an image (read with OpenImageIO) replacing the model's
   // skin texture, linear RGB, rows top first (v = 1).
   int textureWidth = 0, textureHeight = 0;

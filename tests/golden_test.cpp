@@ -134,6 +134,11 @@ std::vector<GoldenCase> cases() {
                 R"(lights.directional=[{"direction": [-1.0, 0.2, 0.35], "color": [2.2, 2.1, 2.0], "shadows": true}])"},
                {}, {}, "", kAovNone});
   c.push_back({"vertex_albedo", ".png", {}, {}, {}, kVertexAlbedoModel, kAovNone});
+  // The look-development views (scripts/make-look-development.sh): the camera
+  // and its lights round the person, the shoulders turning with the head.
+  c.push_back({"three_quarter", ".png", {"camera.orbit_deg=[35, 0]", "shoulders={}"}, {}, {}, "", kAovNone});
+  c.push_back({"profile", ".png", {"camera.orbit_deg=[90, 0]", "shoulders={}"}, {}, {}, "", kAovNone});
+  c.push_back({"from_above", ".png", {"camera.orbit_deg=[0, 20]", "shoulders={}"}, {}, {{"jawOpen", 0.5f}}, "", kAovNone});
   c.push_back({"aovs", ".exr", {}, {}, {{"jawOpen", 0.4f}}, "", kAovDepth | kAovNormal | kAovAlbedo | kAovMask | kAovUv});
   return c;
 }

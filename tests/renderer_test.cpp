@@ -404,6 +404,39 @@ TEST(Scene, TheFileInScenesIsTheBuiltInDefault) {
 namespace posetalk {
 namespace {
 
+TEST(Scene, TheCameraOrbitTurnsTheHeadAndShouldersNotTheWall) {
+  // scenes/three-quarter.json is the default scene with the camera 35 degrees round.
+  const Scene def = loadScene(""), tq = loadScene(POSETALK_SOURCE_DIR "/scenes/three-quarter.json"),
+              same = loadScene("", {"camera.orbit_deg=[35, 0]"});
+  EXPECT_TRUE(def.view.matrix().isIdentity(0));
+  EXPECT_TRUE(tq.view.isApprox(same.view));
+  EXPECT_EQ(tq.shoulders->positions, same.shoulders->positions);
+  EXPECT_EQ(tq.render.samplesPerPixel, def.render.samplesPerPixel);
+  // About the head's rest position: it stays where it is, a point in front of
+  // it moves sideways by sin(35 degrees), and the view is a rotation as a
+  // head pose's yaw is (R = Ry(yaw): +z turns towards +x).
+  const Eigen::Vector3f head(0, 0, def.headDistance);
+  EXPECT_LT((tq.view * head - head).norm(), 1e-3f);
+  const Eigen::Vector3f nose = tq.view * (head - Eigen::Vector3f(0, 0, 100)) - head;
+  EXPECT_NEAR(nose.x(), -100 * std::sin(35 * M_PI / 180), 1e-3);
+  EXPECT_NEAR(nose.z(), -100 * std::cos(35 * M_PI / 180), 1e-3);
+  // The shoulders turn with the head; the default scene has no backdrop to keep.
+  EXPECT_NE(tq.shoulders->positions, def.shoulders->positions);
+  const Scene wall = loadScene("", {"camera.orbit_deg=[35, 10]", "backdrop={\"enabled\": true}"}),
+              flat = loadScene("", {"backdrop={\"enabled\": true}"});
+  EXPECT_EQ(wall.backdrop->positions, flat.backdrop->positions);
+  // Out of range, or not two numbers: one line naming the key.
+  for (const char* bad : {"camera.orbit_deg=[100, 0]", "camera.orbit_deg=[0, -70]", "camera.orbit_deg=[35]",
+                          "camera.orbit_deg=35"}) {
+    try {
+      loadScene("", {bad});
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("camera.orbit_deg"), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Scene, FocalLengthBackgroundImageTextureAndShoulders) {
   test::ScratchDir dir;
   test::writeSolidPng(dir / "bg.png", 8, 8, 255, 0, 0);

@@ -35,7 +35,13 @@ HeadVideo::HeadVideo(const HeadVideoOptions& options) : scene_(loadScene(options
   // the rest pose), not from whichever frame a process renders first, makes a
   // chunk's frames (synth --frames) the one run's bit for bit: a hierarchy
   // built elsewhere breaks a ray's tie between two triangles the other way.
-  renderer_->setHead(model_.mean.data(), poseToTransform(restPose()));
+  renderer_->setHead(model_.mean.data(), toCamera(restPose()));
+}
+
+// The pose's transform, seen from the scene's camera orbit (scene.h).
+Eigen::Affine3f HeadVideo::toCamera(const HeadPose& pose) const {
+  const Eigen::Affine3f t = poseToTransform(pose);
+  return scene_.view.matrix().isIdentity(0) ? t : scene_.view * t;
 }
 
 HeadPose HeadVideo::restPose() const {
@@ -53,7 +59,7 @@ const Framebuffer& HeadVideo::render(int64_t index, const HeadPose& pose, const 
     model_.evaluateIdentity(identity.data(), neutral_.data());
   }
   model_.evaluateExpression(neutral_.data(), expression.data(), vertices_.data());
-  renderer_->setHead(vertices_.data(), poseToTransform(pose));
+  renderer_->setHead(vertices_.data(), toCamera(pose));
   pose_ = pose;
   renderer_->render(uint32_t(index), frame_, aovs);
   return frame_;
@@ -62,11 +68,11 @@ const Framebuffer& HeadVideo::render(int64_t index, const HeadPose& pose, const 
 std::array<int, 4> HeadVideo::regionBox(const std::string& region, float margin) const {
   const auto it = model_.regions.find(region);
   if (it == model_.regions.end() || it->second.empty() || vertices_.size() == 0) return {0, 0, 0, 0};
-  const Eigen::Affine3f toCamera = poseToTransform(pose_);
+  const Eigen::Affine3f headToCamera = toCamera(pose_);
   const PinholeCamera& camera = scene_.render.camera;
   float x0 = 1e30f, y0 = 1e30f, x1 = -1e30f, y1 = -1e30f;
   for (uint32_t v : it->second) {
-    const Eigen::Vector3f p = toCamera * Eigen::Vector3f(vertices_[3 * v], vertices_[3 * v + 1], vertices_[3 * v + 2]);
+    const Eigen::Vector3f p = headToCamera * Eigen::Vector3f(vertices_[3 * v], vertices_[3 * v + 1], vertices_[3 * v + 2]);
     if (p.z() <= 0) continue;
     const Eigen::Vector2f q = camera.project(p);
     x0 = std::min(x0, q.x()), y0 = std::min(y0, q.y()), x1 = std::max(x1, q.x()), y1 = std::max(y1, q.y());

@@ -43,6 +43,7 @@ class HeadVideo {
                             const Eigen::VectorXf& expression);
 
  private:
+  Eigen::Affine3f toCamera(const HeadPose& pose) const;
   Scene scene_;
   MorphableModel model_;
   std::unique_ptr<Renderer> renderer_;

@@ -1,0 +1,65 @@
+#!/bin/sh
+# The look-development page's images (docs/look-development.md): the built-in
+# head from the front, three-quarter (35 degrees), profile (90) and from 20
+# degrees above, neutral and speaking, with the default scene's camera and
+# lights (camera.orbit_deg moves the camera and its lights round the person);
+# and, given an ICT-FaceKit folder, its generic neutral face the same way.
+#
+#   sh scripts/make-look-development.sh                    # built-in head only
+#   ICT=../shared/facemodels/ict-facekit sh scripts/make-look-development.sh
+#
+#   POSETALK=build/posetalk  OUT=docs/look-development  SIZE=384
+#   FRAME=...  the speaking frame of the bundled sample speech (default 52:
+#              mid-word, the mouth open)
+# About a minute on 2 cores.
+set -eu
+POSETALK=${POSETALK:-build/posetalk}
+OUT=${OUT:-docs/look-development}
+SIZE=${SIZE:-384}
+FRAME=${FRAME:-52}
+ICT=${ICT:-}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+mkdir -p "$OUT"
+
+# The neutral frame: the rest pose, no coefficients (the mean face).
+printf 'frame,timestamp,confidence,success,pose_Tx,pose_Ty,pose_Tz,pose_Rx,pose_Ry,pose_Rz\n1,0,1,1,0,0,650,0,0,0\n' \
+  > "$work/neutral.csv"
+# The speaking frame: PGFace's face on the bundled sample speech, at the rest
+# pose (so the views differ by the camera alone).
+"$POSETALK" -q predict -o "$work/speech"
+awk -F, 'BEGIN { OFS = "," } NR == 1 { print; next } { $5 = 0; $6 = 0; $7 = 650; $8 = 0; $9 = 0; $10 = 0; print }' \
+  "$work/speech/poses.csv" > "$work/speaking.csv"
+frames=$(($(wc -l < "$work/speaking.csv") - 1))
+[ "$FRAME" -ge 1 ] && [ "$FRAME" -le "$frames" ] || { echo "FRAME=$FRAME: the sample speech has frames 1-$frames" >&2; exit 2; }
+
+render() {  # name orbit motion [extra render options]
+  name=$1 orbit=$2 motion=$3
+  shift 3
+  "$POSETALK" -q render --motion "$motion" "$@" -o "$work/$name.####.png" \
+    -D camera.width="$SIZE" -D camera.height="$SIZE" -D camera.orbit_deg="$orbit"
+  frame=$(ls "$work/$name".*.png | head -1)
+  mv "$frame" "$OUT/$name.png"
+  echo "wrote $OUT/$name.png"
+}
+
+for view in "front [0,0]" "three-quarter [35,0]" "profile [90,0]" "above [0,20]"; do
+  set -- $view
+  render "builtin-$1-neutral" "$2" "$work/neutral.csv"
+  render "builtin-$1-speaking" "$2" "$work/speaking.csv" --coeffs "$work/speech/coeffs.npy" --frames "$FRAME-$FRAME"
+  if [ -n "$ICT" ]; then
+    [ -f "$work/ict.ptm" ] || "$POSETALK" -q model import --ict "$ICT" -o "$work/ict.ptm"
+    render "ict-$1-neutral" "$2" "$work/neutral.csv" --model "$work/ict.ptm"
+  fi
+done
+
+# Does a landmark tracker find the face from each side? A speaking video of
+# the bundled sample per view (issue 17: >= 99% of frames at front,
+# three-quarter and 20 degrees pitch), measured by `eval video` (dlib).
+for view in "front [0,0]" "three-quarter [35,0]" "above [0,20]"; do
+  set -- $view
+  "$POSETALK" -q synth -o "$work/$1.mp4" -D camera.orbit_deg="$2" -D samples=1
+done
+"$POSETALK" -q eval video --no-phones --out "$work/detect" "$work/front.mp4" "$work/three-quarter.mp4" "$work/above.mp4" \
+  > "$OUT/detection.md"
+echo "wrote $OUT/detection.md"
