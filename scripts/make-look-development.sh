@@ -55,11 +55,39 @@ done
 
 # Does a landmark tracker find the face from each side? A speaking video of
 # the bundled sample per view (issue 17: >= 99% of frames at front,
-# three-quarter and 20 degrees pitch), measured by `eval video` (dlib).
-for view in "front [0,0]" "three-quarter [35,0]" "above [0,20]"; do
-  set -- $view
-  "$POSETALK" -q synth -o "$work/$1.mp4" -D camera.orbit_deg="$2" -D samples=1
+# three-quarter and 20 degrees pitch), measured by `eval video` (dlib). The
+# three-quarter view both ways: ada's takes turn a little to one side.
+views="front [0,0]
+three-quarter [35,0]
+three-quarter-other-side [-35,0]
+above [0,20]"
+videos=
+echo "$views" | while read -r name orbit; do
+  "$POSETALK" -q synth -o "$work/$name.mp4" -D camera.orbit_deg="$orbit" -D samples=1
 done
-"$POSETALK" -q eval video --no-phones --out "$work/detect" "$work/front.mp4" "$work/three-quarter.mp4" "$work/above.mp4" \
-  > "$OUT/detection.md"
+for name in $(echo "$views" | cut -d' ' -f1); do videos="$videos $work/$name.mp4"; done
+# And a still head turned from 0 to 45 degrees of yaw, half a degree a frame
+# (no speech, the rest pose otherwise), for each head: the largest yaw below
+# which every frame's face is found.
+{
+  echo "frame,timestamp,confidence,success,pose_Tx,pose_Ty,pose_Tz,pose_Rx,pose_Ry,pose_Rz"
+  awk 'BEGIN { for (i = 0; i <= 90; ++i) printf "%d,%.6f,1,1,0,0,650,0,%.6f,0\n", i + 1, i / 30, i / 2 * 3.14159265358979 / 180 }'
+} > "$work/sweep.csv"
+heads=builtin
+[ -n "$ICT" ] && heads="builtin ict"
+for head in $heads; do
+  model=
+  [ "$head" = ict ] && model="--model $work/ict.ptm"
+  # shellcheck disable=SC2086
+  "$POSETALK" -q render --motion "$work/sweep.csv" $model -D samples=1 -o "$work/sweep-$head/f.####.png"
+  "$POSETALK" -q mux --frames "$work/sweep-$head/f.####.png" --audio "$work/front.mp4" -o "$work/sweep-$head.mp4"
+  videos="$videos $work/sweep-$head.mp4"
+done
+# shellcheck disable=SC2086
+"$POSETALK" -q eval video --no-phones --out "$work/detect" $videos > "$OUT/detection.md"
+for head in $heads; do
+  awk -F, -v head="$head" 'NR > 1 && NR <= 92 && !done { if ($3 != 1) { done = 1; printf "\n%s head, turned by its pose: the face is found up to %.1f degrees of yaw\n", head, (NR - 3) / 2 } }
+    END { if (!done) printf "\n%s head, turned by its pose: the face is found in every frame up to 45 degrees of yaw\n", head }' \
+    "$work/detect/frames-sweep-$head.csv" >> "$OUT/detection.md"
+done
 echo "wrote $OUT/detection.md"
