@@ -35,14 +35,16 @@ constexpr Range kFace{0, 9408}, kMouthSocket{11248, 13293}, kGumsTongue{14062, 1
 
 constexpr int kUnknownMaterial = -2;  // rendered as skin, in kFallbackAlbedo
 
-// The kit's materials; -1: a transparent overlay, not rendered.
+// The kit's materials; -1: a transparent overlay, not rendered. The lashes
+// too: the kit draws them as cards cut out by an alpha texture, and drawn
+// opaque they were a thick black band above and below each eye.
 int materialFor(const std::string& name) {
   static const std::map<std::string, int> kMap = {
       {"M_Face", int(FaceMaterial::kSkin)},          {"M_BackHead", int(FaceMaterial::kSkin)},
       {"M_GumsTongue", int(FaceMaterial::kMouthInterior)}, {"M_Teeth", int(FaceMaterial::kTeeth)},
       {"M_ScleraLeft", int(FaceMaterial::kSclera)},  {"M_ScleraRight", int(FaceMaterial::kSclera)},
       {"M_IrisLeft", int(FaceMaterial::kIris)},      {"M_IrisRight", int(FaceMaterial::kIris)},
-      {"M_EyeLashes", int(FaceMaterial::kHair)},     {"M_LacrimalFluid", -1},
+      {"M_EyeLashes", -1},                            {"M_LacrimalFluid", -1},
       {"M_EyeBlend", -1},                            {"M_EyeOcclusion", -1}};
   auto it = kMap.find(name);
   return it == kMap.end() ? kUnknownMaterial : it->second;
