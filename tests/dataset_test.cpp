@@ -544,6 +544,14 @@ TEST(DatasetImport, BadInputsNameTheFileAndLeaveTheDatasetAlone) {
   expectError("a .mat with a wrong size", "f50.mat: angle has 2 values, expected 3");
   ImportFixture::writeMat(fx.coeffs + "/f50.mat", 50, 80, 60);
   expectError("a frame with other sizes", "f50.mat: id has 80 and exp 60 values");
+  // A version libmatio knows neither as v5 nor as v7.3 (fuzz/corpus/deep3d_mat/regression-10 ran it out of memory).
+  ImportFixture::writeMat(fx.coeffs + "/f50.mat", 50, 80, 64);
+  {
+    std::fstream f(fx.coeffs + "/f50.mat", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(124);
+    f.write("\xff\x01", 2);
+  }
+  expectError("a .mat of another version", "f50.mat: not a MATLAB v5 or v7.3 .mat file (version 0x01ff)");
 }
 
 TEST(DatasetFormat, NewerVersionsAndBrokenManifestsAreRefused) {

@@ -67,6 +67,8 @@ void appendMat(FaceCoefficients& c, const std::string& file) {
     const MatMatrix m = mat.matrix(name, false, kind);
     if (!m.empty() && m.data.size() != size) fail("{}: {} has {} values, expected {}", file, name, m.data.size(), size);
   }
+  // An empty id or exp (a 0x0 matrix) would make rows of no width.
+  if (id.empty() || exp.empty()) fail("{}: id has {} and exp {} values, expected some of each", file, id.size(), exp.size());
   if (c.identityDims == 0) c.identityDims = int(id.size()), c.expressionDims = int(exp.size());
   if (id.size() != size_t(c.identityDims) || exp.size() != size_t(c.expressionDims)) {
     fail("{}: id has {} and exp {} values, but the first frame's had {} and {}", file, id.size(), exp.size(),

@@ -38,7 +38,12 @@ class Mat5Check {
     const bool big = header[126] == 'M' && header[127] == 'I';
     if (!little && !big) fail("{}: not a MATLAB v5 or v7.3 .mat file", path_);
     swap_ = big;
-    if (u16(header + 124) != 0x0100) return;  // v7.3: HDF5, read by libhdf5
+    // The version: 0x0100 for v5 (and v7), 0x0200 for v7.3 (HDF5, read by
+    // libhdf5). Any other went unchecked to libmatio, which allocated what
+    // its tags claimed (2 GB for a 142-byte file of version 0x01ff).
+    const uint16_t version = u16(header + 124);
+    if (version == 0x0200) return;
+    if (version != 0x0100) fail("{}: not a MATLAB v5 or v7.3 .mat file (version 0x{:04x})", path_, version);
     uint64_t at = 128;
     while (at + 8 <= size_) {
       unsigned char tag[8];
