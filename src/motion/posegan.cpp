@@ -679,11 +679,11 @@ std::vector<HeadPose> PoseGenerator::generate(const NpyArray& features, const st
   // dimension), relative to the first frame, so the start pose is kept.
   torch::Tensor rows = out.narrow(1, 0, sp.frames).t().contiguous();  // [T, 6]
   const PosePostfilter& filter = sp.speaker->postfilter;
-  if (postfilter && filter.meanTakes > 0) {
-    const torch::Tensor meanRows = impl_->mean(sp, filter.meanTakes).narrow(1, 0, sp.frames).t().contiguous();
-    applyPostfilter(filter, impl_->info.fps(), rows.data_ptr<float>(), size_t(sp.frames), meanRows.data_ptr<float>());
-  } else if (postfilter) {
-    applyPostfilter(filter, impl_->info.fps(), rows.data_ptr<float>(), size_t(sp.frames));
+  if (postfilter) {
+    torch::Tensor meanRows;  // only a blending filter reads the mean take
+    if (filter.meanTakes > 0) meanRows = impl_->mean(sp, filter.meanTakes).narrow(1, 0, sp.frames).t().contiguous();
+    applyPostfilter(filter, impl_->info.fps(), rows.data_ptr<float>(), size_t(sp.frames),
+                    meanRows.defined() ? meanRows.data_ptr<float>() : nullptr);
   }
   return impl_->denormalized(sp, rows);
 }
