@@ -160,26 +160,45 @@ struct Renderer::Impl {
   // then every tile is marked. Each vertex is projected once (a vertex is
   // a corner of six triangles), NaN for one at or behind that plane.
   std::vector<Eigen::Vector2f> projected;
+  std::vector<int32_t> vertexTile;
   void markTiles(const float* cameraPositions, size_t vertexCount, const uint32_t* triangles, size_t count,
                  std::vector<uint8_t>& tiles) {
     const PinholeCamera& cam = s.camera;
+    const int tilesX = (cam.width + kTile - 1) / kTile, tilesY = (cam.height + kTile - 1) / kTile;
+    // Embree's hit may fall a rounding error outside the projected box.
+    constexpr float kMargin = 0.5f;
+    // The one tile a vertex's box (its projection, +-kMargin) lies in, or -1
+    // when it straddles tiles or leaves the frame. A triangle whose corners
+    // all lie in one such tile (most of a dense head's) marks just that
+    // tile: what the bounding box below would mark, without working it out.
     projected.resize(vertexCount);
+    vertexTile.resize(vertexCount);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, vertexCount, 4096), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t v = r.begin(); v < r.end(); ++v) {
         const float* p = &cameraPositions[3 * v];
         projected[v] = p[2] > 1.0f ? cam.project(Eigen::Vector3f(p[0], p[1], p[2]))
                                    : Eigen::Vector2f::Constant(std::numeric_limits<float>::quiet_NaN());
+        const Eigen::Vector2f& q = projected[v];
+        int32_t tile = -1;
+        if (q.x() - kMargin >= 0 && q.y() - kMargin >= 0 && q.x() + kMargin < float(cam.width) &&
+            q.y() + kMargin < float(cam.height)) {  // false for NaN
+          const int tx = int((q.x() - kMargin) / kTile), ty = int((q.y() - kMargin) / kTile);
+          if (tx == int((q.x() + kMargin) / kTile) && ty == int((q.y() + kMargin) / kTile)) tile = ty * tilesX + tx;
+        }
+        vertexTile[v] = tile;
       }
     });
-    const int tilesX = (cam.width + kTile - 1) / kTile, tilesY = (cam.height + kTile - 1) / kTile;
-    // Embree's hit may fall a rounding error outside the projected box.
-    constexpr float kMargin = 0.5f;
     // Each thread marks its own copy (no cache line shared between cores);
     // the copies are OR-ed, which does not depend on who marked what.
     tbb::enumerable_thread_specific<std::vector<uint8_t>> marks(std::vector<uint8_t>(tileCount + 1, 0));
     tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 4096), [&](const tbb::blocked_range<size_t>& r) {
       std::vector<uint8_t>& mine = marks.local();
       for (size_t t = r.begin(); t < r.end(); ++t) {
+        const int32_t one = vertexTile[triangles[3 * t]];
+        if (one >= 0 && one == vertexTile[triangles[3 * t + 1]] && one == vertexTile[triangles[3 * t + 2]]) {
+          mine[size_t(one)] = 1;
+          continue;
+        }
         float minX = std::numeric_limits<float>::infinity(), maxX = -minX, minY = minX, maxY = -minX;
         int behind = 0;
         for (int k = 0; k < 3; ++k) {
@@ -321,44 +340,79 @@ struct Renderer::Impl {
   // luminance (sqrt of linear, near sRGB's curve), where edges, texture
   // detail and shadow boundaries alias. The mask depends on the whole
   // first-pass image, so it is made between the passes, never per tile.
-  std::vector<uint8_t> refine;
-  std::vector<float> display, rowLo, rowHi, rowAlphaLo, rowAlphaHi;
+  //
+  // Only tiles next to an occupied one are looked at: every pixel of the
+  // others' 3x3 neighbourhood is the plain background (no coverage, one
+  // colour), so none of them can be refined -- unless a background image
+  // gives the background contrast of its own, when every tile is.
+  std::vector<uint8_t> refine, nearGeometry;
+  std::vector<float> display;
   void refineMask(const Framebuffer& fb) {
     const int W = s.camera.width, H = s.camera.height;
     const size_t N = size_t(W) * size_t(H);
-    for (auto* v : {&display, &rowLo, &rowHi, &rowAlphaLo, &rowAlphaHi}) v->resize(N);
+    display.resize(N);
     refine.resize(N);
+    const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
+    nearGeometry.assign(tileCount, 0);
+    for (int ty = 0; ty < tilesY; ++ty) {
+      for (int tx = 0; tx < tilesX; ++tx) {
+        bool nearby = !s.backgroundImage.empty();
+        for (int y = std::max(0, ty - 1); y <= std::min(tilesY - 1, ty + 1) && !nearby; ++y) {
+          for (int x = std::max(0, tx - 1); x <= std::min(tilesX - 1, tx + 1); ++x) nearby |= occupied[size_t(y * tilesX + x)] != 0;
+        }
+        nearGeometry[size_t(ty * tilesX + tx)] = nearby;
+      }
+    }
+    auto luminance = [&](size_t p) {
+      const float l = 0.2126f * fb.rgb[3 * p] + 0.7152f * fb.rgb[3 * p + 1] + 0.0722f * fb.rgb[3 * p + 2];
+      return std::sqrt(std::max(0.0f, l));
+    };
+    // What the first pass leaves in a tile nothing reaches (one sample, summed and divided as renderTile does).
+    const float plain = [&] {
+      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+      sum += s.background;
+      const Eigen::Vector3f c = sum / 1.0f;
+      return std::sqrt(std::max(0.0f, 0.2126f * c.x() + 0.7152f * c.y() + 0.0722f * c.z()));
+    }();
     const float threshold = s.adaptiveContrast;
-    // The 3x3 minimum and maximum are separable: across each row first, then
-    // down the columns. A neighbour's coverage differs from the pixel's
-    // exactly when the neighbourhood's coverage minimum and maximum differ.
-    arena->execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
-        for (int y = r.begin(); y < r.end(); ++y) {
-          const size_t row = size_t(y) * size_t(W);
-          for (size_t p = row; p < row + size_t(W); ++p) {
-            const float l = 0.2126f * fb.rgb[3 * p] + 0.7152f * fb.rgb[3 * p + 1] + 0.0722f * fb.rgb[3 * p + 2];
-            display[p] = std::sqrt(std::max(0.0f, l));
-          }
-          for (int x = 0; x < W; ++x) {
-            const size_t a = row + size_t(std::max(0, x - 1)), b = row + size_t(x), c = row + size_t(std::min(W - 1, x + 1));
-            rowLo[b] = std::min({display[a], display[b], display[c]});
-            rowHi[b] = std::max({display[a], display[b], display[c]});
-            rowAlphaLo[b] = std::min({fb.alpha[a], fb.alpha[b], fb.alpha[c]});
-            rowAlphaHi[b] = std::max({fb.alpha[a], fb.alpha[b], fb.alpha[c]});
+    auto overTiles = [&](auto&& body) {
+      tbb::parallel_for(tbb::blocked_range<int>(0, tilesY, 1), [&](const tbb::blocked_range<int>& r) {
+        for (int ty = r.begin(); ty < r.end(); ++ty) {
+          for (int tx = 0; tx < tilesX; ++tx) {
+            body(size_t(ty * tilesX + tx), tx * kTile, ty * kTile, std::min(tx * kTile + kTile, W), std::min(ty * kTile + kTile, H));
           }
         }
       });
-      tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
-        for (int y = r.begin(); y < r.end(); ++y) {
-          const size_t up = size_t(std::max(0, y - 1)) * size_t(W), mid = size_t(y) * size_t(W),
-                       down = size_t(std::min(H - 1, y + 1)) * size_t(W);
-          for (size_t x = 0; x < size_t(W); ++x) {
-            const float lo = std::min({rowLo[up + x], rowLo[mid + x], rowLo[down + x]});
-            const float hi = std::max({rowHi[up + x], rowHi[mid + x], rowHi[down + x]});
-            const float alo = std::min({rowAlphaLo[up + x], rowAlphaLo[mid + x], rowAlphaLo[down + x]});
-            const float ahi = std::max({rowAlphaHi[up + x], rowAlphaHi[mid + x], rowAlphaHi[down + x]});
-            refine[mid + x] = alo != ahi || hi - lo > threshold;
+    };
+    arena->execute([&] {
+      overTiles([&](size_t tile, int x0, int y0, int x1, int y1) {
+        const bool near = nearGeometry[tile] != 0;
+        for (int y = y0; y < y1; ++y) {
+          for (size_t p = size_t(y) * size_t(W) + size_t(x0); p < size_t(y) * size_t(W) + size_t(x1); ++p) {
+            display[p] = near ? luminance(p) : plain;
+          }
+        }
+      });
+      overTiles([&](size_t tile, int x0, int y0, int x1, int y1) {
+        const bool near = nearGeometry[tile] != 0;
+        for (int y = y0; y < y1; ++y) {
+          const size_t rows[3] = {size_t(std::max(0, y - 1)) * size_t(W), size_t(y) * size_t(W),
+                                  size_t(std::min(H - 1, y + 1)) * size_t(W)};
+          for (int x = x0; x < x1; ++x) {
+            const size_t p = rows[1] + size_t(x);
+            if (!near) {
+              refine[p] = 0;
+              continue;
+            }
+            const size_t cols[3] = {size_t(std::max(0, x - 1)), size_t(x), size_t(std::min(W - 1, x + 1))};
+            float lo = display[p], hi = lo, alo = fb.alpha[p], ahi = alo;
+            for (size_t r : rows) {
+              for (size_t c : cols) {
+                lo = std::min(lo, display[r + c]), hi = std::max(hi, display[r + c]);
+                alo = std::min(alo, fb.alpha[r + c]), ahi = std::max(ahi, fb.alpha[r + c]);
+              }
+            }
+            refine[p] = alo != ahi || hi - lo > threshold;
           }
         }
       });
