@@ -484,9 +484,13 @@ struct Renderer::Impl {
     if (n == 0) return;
     const size_t un = size_t(n);
     // Samples are shaded in batches of several sample indices of all the
-    // tile's pixels (sample j of a batch is sample index first + j / n of
-    // pixel j % n), so that a pass over a few refined pixels still fills
-    // whole ray packets. Each packet of kPacket samples is traced, shaded
+    // tile's pixels (sample j of a batch of `count` indices is index
+    // first + j % count of pixel j / count), so that a pass over a few
+    // refined pixels still fills whole ray packets. A packet holds one
+    // pixel's samples together (its rays are nearly the same ray, and the
+    // refining pass's pixels lie scattered along edges: a packet of one
+    // sample each of 16 of them traverses the BVH as 16 rays). Each packet
+    // of kPacket samples is traced, shaded
     // (its shadow and AO rays traced as packets too) and summed before the
     // next: everything a sample needs stays in registers and L1. Samples are
     // summed in j order, so each pixel sums its samples in index order.
@@ -524,8 +528,9 @@ struct Renderer::Impl {
     constexpr int P = int(kPacket);
     const uint32_t grid = pixelGrid(spp);
     for (uint32_t first = 0; first < spp; first += perBatch) {
-      const int m = int(un * std::min(perBatch, spp - first));  // samples in this batch
-      int nextPixel = 0;                                         // j % n and first + j / n, counted up
+      const uint32_t count = std::min(perBatch, spp - first);  // sample indices in this batch
+      const int m = int(un * count);                             // samples in this batch
+      int nextPixel = 0;                                         // j / count and first + j % count, counted up
       uint32_t nextSample = first;
       for (int k = 0; k < m; k += P) {
         const int lanes = std::min(P, m - k);
@@ -538,7 +543,7 @@ struct Renderer::Impl {
           if (l < lanes) {
             const int i = nextPixel;
             const uint32_t si = nextSample;
-            if (++nextPixel == n) nextPixel = 0, ++nextSample;
+            if (++nextSample == first + count) nextSample = first, ++nextPixel;
             pixel[l] = i;
             key[l] = sampleKey(pixelH[size_t(i)], si);
             float dx = 0.5f, dy = 0.5f;  // the first pass of adaptive sampling: the pixel's centre
