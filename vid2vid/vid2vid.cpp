@@ -471,6 +471,7 @@ class FastGenerator {
       ch /= 2, h *= 2, w *= 2;
     }
     lastInput_ = torch::zeros({1, ch * 16, (height + 8) / 4, (width + 8) / 4});
+    for (int64_t px = 0; px < width + 6; ++px) columns_.push_back(reflect(px - 3, width));
     output_ = torch::empty({3, int64_t(height) * width});
     const int n = threads > 0 ? threads : int(std::thread::hardware_concurrency());
     if (n >= 2) worker_ = std::thread([this] { work(); });
@@ -833,12 +834,23 @@ class FastGenerator {
         }
         // Blocks of the frame reflection-padded by 3: pixel (py, px) of the
         // padded frame is pixel (py % 4, px % 4) of block (py / 4, px / 4).
+        // Written plane by plane (each (py % 4, px % 4) one after the other,
+        // its rows in order), so the stores run along memory.
         const int64_t bh = lastInput_.size(2), bw = lastInput_.size(3);
         float* dst = lastInput_.data_ptr<float>() + d * 16 * bh * bw;
-        for (int64_t py = 0; py < H + 6; ++py) {
-          const int64_t r = reflect(py - 3, H);
-          float* row = dst + (py & 3) * 4 * bh * bw + (py >> 2) * bw;
-          for (int64_t px = 0; px < W + 6; ++px) row[(px & 3) * bh * bw + (px >> 2)] = at(r, reflect(px - 3, W));
+        for (int64_t sy = 0; sy < 4; ++sy) {
+          for (int64_t sx = 0; sx < 4; ++sx) {
+            float* plane = dst + (sy * 4 + sx) * bh * bw;
+            for (int64_t by = 0; by < bh && 4 * by + sy < H + 6; ++by) {
+              const int64_t r = reflect(4 * by + sy - 3, H);
+              const float* source[2] = {phase[(r & 1) * 2] + (r >> 1) * w, phase[(r & 1) * 2 + 1] + (r >> 1) * w};
+              float* out = plane + by * bw;
+              for (int64_t bx = 0; bx < bw && 4 * bx + sx < W + 6; ++bx) {
+                const int64_t x = columns_[size_t(4 * bx + sx)];
+                out[bx] = source[x & 1][x >> 1];
+              }
+            }
+          }
         }
       }
     }
@@ -852,6 +864,7 @@ class FastGenerator {
   torch::Tensor input_, stream_, paddedStream_, paddedInner_, lastInput_, output_;
   std::vector<torch::Tensor> downInput_, upInput_;
   std::vector<float> scratch_;
+  std::vector<int64_t> columns_;  // the last convolution's padded columns -> the frame's (reflected)
   // The worker thread (two threads or more) and its one job at a time.
   std::thread worker_;
   std::mutex mutex_;
