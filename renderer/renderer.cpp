@@ -799,7 +799,15 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
     std::abort();
   }
   const PinholeCamera& cam = d.s.camera;
-  out.resize(cam.width, cam.height, aovs);
+  // The first pass writes every pixel's colour and alpha, so a frame of the
+  // same size only clears its AOVs (which only hit pixels set).
+  const size_t pixels = size_t(cam.width) * size_t(cam.height);
+  if (out.width != cam.width || out.height != cam.height || out.aovs != aovs || out.rgb.size() != 3 * pixels ||
+      out.alpha.size() != pixels) {
+    out.resize(cam.width, cam.height, aovs);
+  } else {
+    for (std::vector<float>* v : {&out.depth, &out.normal, &out.albedo, &out.uv}) std::fill(v->begin(), v->end(), 0.0f);
+  }
   const int tiles = ((cam.width + kTile - 1) / kTile) * ((cam.height + kTile - 1) / kTile);
   d.rays = 0;
   const uint32_t spp = uint32_t(std::max(1, d.s.samplesPerPixel));
