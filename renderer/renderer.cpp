@@ -394,25 +394,34 @@ struct Renderer::Impl {
         }
       });
       overTiles([&](size_t tile, int x0, int y0, int x1, int y1) {
-        const bool near = nearGeometry[tile] != 0;
-        for (int y = y0; y < y1; ++y) {
-          const size_t rows[3] = {size_t(std::max(0, y - 1)) * size_t(W), size_t(y) * size_t(W),
-                                  size_t(std::min(H - 1, y + 1)) * size_t(W)};
-          for (int x = x0; x < x1; ++x) {
-            const size_t p = rows[1] + size_t(x);
-            if (!near) {
-              refine[p] = 0;
-              continue;
-            }
-            const size_t cols[3] = {size_t(std::max(0, x - 1)), size_t(x), size_t(std::min(W - 1, x + 1))};
-            float lo = display[p], hi = lo, alo = fb.alpha[p], ahi = alo;
-            for (size_t r : rows) {
-              for (size_t c : cols) {
-                lo = std::min(lo, display[r + c]), hi = std::max(hi, display[r + c]);
-                alo = std::min(alo, fb.alpha[r + c]), ahi = std::max(ahi, fb.alpha[r + c]);
-              }
-            }
-            refine[p] = alo != ahi || hi - lo > threshold;
+        if (!nearGeometry[tile]) {
+          for (int y = y0; y < y1; ++y) std::fill_n(&refine[size_t(y) * size_t(W) + size_t(x0)], x1 - x0, uint8_t(0));
+          return;
+        }
+        // Separable: the 3-wide minimum and maximum along each row of the
+        // tile and the rows above and below it, then down the columns.
+        constexpr int kSpan = kTile + 2;
+        float lo[kSpan][kTile], hi[kSpan][kTile], alo[kSpan][kTile], ahi[kSpan][kTile];
+        const int w = x1 - x0, rowsIn = (y1 - y0) + 2;
+        for (int r = 0; r < rowsIn; ++r) {
+          const size_t row = size_t(std::clamp(y0 - 1 + r, 0, H - 1)) * size_t(W);
+          for (int i = 0; i < w; ++i) {
+            const int x = x0 + i;
+            const size_t a = row + size_t(std::max(0, x - 1)), b = row + size_t(x), c = row + size_t(std::min(W - 1, x + 1));
+            lo[r][i] = std::min(std::min(display[a], display[b]), display[c]);
+            hi[r][i] = std::max(std::max(display[a], display[b]), display[c]);
+            alo[r][i] = std::min(std::min(fb.alpha[a], fb.alpha[b]), fb.alpha[c]);
+            ahi[r][i] = std::max(std::max(fb.alpha[a], fb.alpha[b]), fb.alpha[c]);
+          }
+        }
+        for (int r = 1; r + 1 < rowsIn; ++r) {
+          uint8_t* out = &refine[size_t(y0 + r - 1) * size_t(W) + size_t(x0)];
+          for (int i = 0; i < w; ++i) {
+            const float l = std::min(std::min(lo[r - 1][i], lo[r][i]), lo[r + 1][i]);
+            const float h = std::max(std::max(hi[r - 1][i], hi[r][i]), hi[r + 1][i]);
+            const float al = std::min(std::min(alo[r - 1][i], alo[r][i]), alo[r + 1][i]);
+            const float ah = std::max(std::max(ahi[r - 1][i], ahi[r][i]), ahi[r + 1][i]);
+            out[i] = al != ah || h - l > threshold;
           }
         }
       });
