@@ -61,7 +61,22 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // The built-in head, made as every start-up makes it; "bits" hashes all of
+  // it (shape, modes, texture): it must not change with the thread count.
+  const auto made = std::chrono::steady_clock::now();
   const MorphableModel model = makeBuiltinHead();
+  {
+    const double seconds = secondsSince(made);
+    uint64_t bits = 0xcbf29ce484222325ull;  // FNV-1a
+    auto add = [&](const void* data, size_t bytes) {
+      for (size_t i = 0; i < bytes; ++i) bits = (bits ^ static_cast<const uint8_t*>(data)[i]) * 0x100000001b3ull;
+    };
+    add(model.mean.data(), size_t(model.mean.size()) * sizeof(float));
+    add(model.identityBasis.data(), size_t(model.identityBasis.size()) * sizeof(float));
+    add(model.expressionBasis.data(), size_t(model.expressionBasis.size()) * sizeof(float));
+    add(model.texture.data(), model.texture.size());
+    std::printf("built-in head made in %.2f s (bits %016llx)\n", seconds, static_cast<unsigned long long>(bits));
+  }
   int jaw = 0;
   for (int k = 0; k < model.expressionCount(); ++k) {
     if (model.expressionNames[size_t(k)] == "jawOpen") jaw = k;

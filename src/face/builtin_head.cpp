@@ -1,5 +1,7 @@
 #include "src/face/builtin_head.h"
 
+#include <tbb/parallel_for.h>
+
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -172,13 +174,19 @@ Layout buildLayout() {
   }
   theta[size_t(mouthRow)] = thetaMouth;
 
+  // The skin's points, row by row: each found on its own (in parallel), so
+  // the same bits on any number of threads.
+  std::vector<V3> skinPoints(size_t(kRows + 1) * size_t(kColumns + 1));
+  tbb::parallel_for(size_t(kColumns + 1), skinPoints.size() - size_t(kColumns + 1), [&](size_t k) {
+    const size_t row = k / size_t(kColumns + 1), j = k % size_t(kColumns + 1);
+    skinPoints[k] = projectToSurface(skin, kStarCentre, direction(theta[row], phiAt(float(j) / kColumns)));
+  });
   auto ringAt = [&](int row, Part part) {
     std::vector<int> ring;
     const float v = kSkinV0 + (1 - kSkinV0) * (1 - theta[size_t(row)] / float(M_PI));
     for (int j = 0; j <= kColumns; ++j) {
       const float u = float(j) / kColumns;
-      const V3 p = projectToSurface(skin, kStarCentre, direction(theta[size_t(row)], phiAt(u)));
-      ring.push_back(add(p, u, v, part));
+      ring.push_back(add(skinPoints[size_t(row) * size_t(kColumns + 1) + size_t(j)], u, v, part));
     }
     return ring;
   };
@@ -574,22 +582,26 @@ MorphableModel makeBuiltinHead() {
   FieldContext ctx{layout, normals};
 
   const std::vector<NamedField> ids = identityFields(), exps = expressionFields();
+  // Each mode and each texture row is made on its own (in parallel: the head
+  // is made at every start-up), so the head is the same bits on any number
+  // of threads.
   m.identityBasis.resize(Eigen::Index(3 * n), Eigen::Index(ids.size()));
-  for (size_t k = 0; k < ids.size(); ++k) {
-    m.identityBasis.col(Eigen::Index(k)) = modeFrom(ctx, ids[k].field, true);
-    m.identityNames.push_back(ids[k].name);
-  }
   m.expressionBasis.resize(Eigen::Index(3 * n), Eigen::Index(exps.size()));
-  for (size_t k = 0; k < exps.size(); ++k) {
-    m.expressionBasis.col(Eigen::Index(k)) = modeFrom(ctx, exps[k].field, false);
-    m.expressionNames.push_back(exps[k].name);
-  }
+  tbb::parallel_for(size_t(0), ids.size() + exps.size(), [&](size_t k) {
+    if (k < ids.size()) {
+      m.identityBasis.col(Eigen::Index(k)) = modeFrom(ctx, ids[k].field, true);
+    } else {
+      m.expressionBasis.col(Eigen::Index(k - ids.size())) = modeFrom(ctx, exps[k - ids.size()].field, false);
+    }
+  });
+  for (const NamedField& f : ids) m.identityNames.push_back(f.name);
+  for (const NamedField& f : exps) m.expressionNames.push_back(f.name);
 
   // The texture.
   const SkinPainter painter;
   m.textureWidth = m.textureHeight = 1024;
   m.texture.resize(size_t(m.textureWidth) * size_t(m.textureHeight) * 3);
-  for (int y = 0; y < m.textureHeight; ++y) {
+  tbb::parallel_for(0, m.textureHeight, [&](int y) {
     const float v = 1.0f - (float(y) + 0.5f) / float(m.textureHeight);  // row 0 is v = 1
     for (int x = 0; x < m.textureWidth; ++x) {
       const float u = (float(x) + 0.5f) / float(m.textureWidth);
@@ -599,7 +611,7 @@ MorphableModel makeBuiltinHead() {
             uint8_t(std::lround(std::clamp(c[k], 0.0f, 1.0f) * 255.0f));
       }
     }
-  }
+  });
 
   // Regions.
   float noseTipY = 0, noseTipZ = -1e9f;
