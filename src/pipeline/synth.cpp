@@ -5,6 +5,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -123,6 +124,25 @@ HeadVideo& SynthSession::head(const HeadVideoOptions& o) {
 
 SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   const Clock::time_point start = Clock::now();
+  // The speech (espeak-ng's, for --text) and the sound track the video will
+  // carry do not depend on the head: they are made on a thread of their own
+  // while the head is (the built-in head takes most of a second). A bad
+  // scene or model is still the error reported first; a bad audio file's
+  // comes out at get() below.
+  struct Sound {
+    std::unique_ptr<TemporarySpeechFile> speech;
+    std::string path;
+    std::unique_ptr<TemporarySoundTrack> track;
+    double seconds = 0;
+  };
+  std::future<Sound> soundJob = std::async(std::launch::async, [&o] {
+    Sound sound;
+    sound.path = audioOrSpeech(o.audio, o.text, sound.speech);
+    const Clock::time_point t = Clock::now();
+    sound.track = std::make_unique<TemporarySoundTrack>(sound.path, o.encoding);
+    sound.seconds = since(t);
+    return sound;
+  });
   HeadVideoOptions video = o.video;
   video.threads = o.threads;
   video.seed = o.seed;
@@ -143,15 +163,14 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
     refine = std::make_unique<Vid2VidGenerator>(o.vid2vid, o.threads);  // the same bytes for any threads
     refine->check(width, height);
   }
-  std::unique_ptr<TemporarySpeechFile> speech;
-  const std::string audioPath = audioOrSpeech(o.audio, o.text, speech);
   const FrameRate fps = parseFrameRate(o.encoding.fps);
 
   SynthResult result;
   // The models listen to the sound the video will carry (see TemporarySoundTrack).
-  Clock::time_point stage = Clock::now();
-  const TemporarySoundTrack soundTrack(audioPath, o.encoding);
-  result.soundTrack = since(stage);
+  const Sound sound = soundJob.get();
+  const std::string& audioPath = sound.path;
+  const TemporarySoundTrack& soundTrack = *sound.track;
+  result.soundTrack = sound.seconds;  // its own time, beside the head's making
 
   LearnedMotionOptions learned;
   learned.audio = soundTrack.path();
@@ -174,7 +193,7 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   learned.faceModel = loudness ? "" : o.faceModel == "pgface" ? shippedModel("pgface.face", "--face-model") : o.faceModel;
   result.poseSource = learned.poseModel.empty() || pm == "mean" ? pm : learned.poseModel;
   result.faceSource = loudness ? "loudness-driven jaw" : learned.faceModel;
-  stage = Clock::now();
+  Clock::time_point stage = Clock::now();
   const LearnedMotion motion(learned, head.model());
   result.motion = since(stage);
   std::unique_ptr<LoudnessMotion> jaw;
