@@ -1,5 +1,8 @@
 #include "renderer/image_output.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
@@ -71,19 +74,23 @@ void toSrgb8(const Framebuffer& fb, std::vector<uint8_t>& rgb) {
   rgb.resize(fb.rgb.size());
   const SrgbTable& table = srgbTable();
   // Most of a frame is one background colour: a pixel equal to the one
-  // before it (bit for bit) copies its code.
+  // before it (bit for bit) copies its code. In stretches on all cores (a
+  // stretch's first pixel is encoded), which is the same bytes: it sits on
+  // synth's render thread, between two frames' tracing.
   const size_t n = fb.rgb.size() / 3;
-  uint32_t last[3] = {};
-  for (size_t p = 0; p < n; ++p) {
-    uint32_t bits[3];
-    std::memcpy(bits, &fb.rgb[3 * p], sizeof bits);
-    if (p > 0 && bits[0] == last[0] && bits[1] == last[1] && bits[2] == last[2]) {
-      std::memcpy(&rgb[3 * p], &rgb[3 * p - 3], 3);
-      continue;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 16384), [&](const tbb::blocked_range<size_t>& r) {
+    uint32_t last[3] = {};
+    for (size_t p = r.begin(); p < r.end(); ++p) {
+      uint32_t bits[3];
+      std::memcpy(bits, &fb.rgb[3 * p], sizeof bits);
+      if (p > r.begin() && bits[0] == last[0] && bits[1] == last[1] && bits[2] == last[2]) {
+        std::memcpy(&rgb[3 * p], &rgb[3 * p - 3], 3);
+        continue;
+      }
+      for (size_t c = 0; c < 3; ++c) rgb[3 * p + c] = table.encode(fb.rgb[3 * p + c]);
+      std::memcpy(last, bits, sizeof bits);
     }
-    for (size_t c = 0; c < 3; ++c) rgb[3 * p + c] = table.encode(fb.rgb[3 * p + c]);
-    std::memcpy(last, bits, sizeof bits);
-  }
+  });
 }
 
 void writeFrame(const std::string& path, const Framebuffer& fb) {
