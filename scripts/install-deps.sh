@@ -10,7 +10,7 @@ PACKAGES="
   ffmpeg
   libembree-dev libtbb-dev
   libopenimageio-dev libopenexr-dev openimageio-tools
-  libtorch-dev libopenblas0-openmp libgloo-dev
+  libtorch-dev libopenblas0-openmp libgloo-dev libdnnl-dev
   libeigen3-dev
   libespeak-ng-dev espeak-ng-data
   libpocketsphinx-dev pocketsphinx-en-us

@@ -2,6 +2,7 @@
 // unit of vid2vid/ that includes LibTorch.
 #include "vid2vid/vid2vid.h"
 
+#include <oneapi/dnnl/dnnl.hpp>
 #include <torch/script.h>
 #include <torch/torch.h>
 
@@ -410,7 +411,83 @@ namespace {
 //   - the last 7x7 convolution to 3 channels (oneDNN is slow with so few
 //     outputs) runs on its input rearranged in 4x4 blocks ("space to
 //     depth"): a 3x3 convolution from 16x the channels to 48 outputs, the
-//     4x4 pixels of each of the 3 output channels, the same products.
+//     4x4 pixels of each of the 3 output channels, the same products;
+//   - the residual blocks' 3x3 convolutions and that last one run oneDNN's
+//     Winograd kernel where the CPU has one (WinogradConv: about half the
+//     time, within 1e-6), the direct one elsewhere: the bytes are the same
+//     for any thread count, but may differ between CPUs of other kinds.
+// A residual block's 3x3 convolution (stride 1, its input already padded)
+// by oneDNN's Winograd kernel: on AVX-512 it takes about half the direct
+// kernel's time at the blocks' 64 channels (0.83 vs 1.57 ms at 64x64 here,
+// reorders included), within 1e-6 of its values. Where the CPU has no such
+// kernel, ok() is false and at::conv2d's direct one runs instead. One
+// instance runs on one thread at a time (its own stream and scratchpad).
+class WinogradConv {
+ public:
+  // weight [O, C, 3, 3], bias [O]; the output is [1, O, h, w]. The input's
+  // planes may be taller than its h + 2 rows (`planeRows`): then it is a
+  // slice of rows of a bigger tensor.
+  WinogradConv(const torch::Tensor& weight, const torch::Tensor& bias, int64_t h, int64_t w, int64_t planeRows = 0) {
+    using namespace dnnl;
+    const int64_t out = weight.size(0), in = weight.size(1);
+    if (weight.size(2) != 3 || weight.size(3) != 3 || out % 16 || in % 16) return;
+    try {
+      static engine cpu(engine::kind::cpu, 0);
+      engine_ = cpu;
+      stream_ = stream(engine_);
+      const memory::dims src{1, in, h + 2, w + 2}, wei{out, in, 3, 3}, bia{out}, dst{1, out, h, w};
+      const auto f32 = memory::data_type::f32;
+      const auto any = memory::format_tag::any;
+      const convolution_forward::desc d(prop_kind::forward_inference, algorithm::convolution_winograd,
+                                        memory::desc(src, f32, any), memory::desc(wei, f32, any),
+                                        memory::desc(bia, f32, memory::format_tag::x), memory::desc(dst, f32, any),
+                                        {1, 1}, {0, 0}, {0, 0});
+      primitive_attr attr;
+      attr.set_scratchpad_mode(scratchpad_mode::user);
+      const convolution_forward::primitive_desc pd(d, attr, engine_);
+      conv_ = convolution_forward(pd);
+      const int64_t rows = planeRows > 0 ? planeRows : h + 2;
+      plainSrc_ = memory(memory::desc(src, f32, memory::dims{in * rows * (w + 2), rows * (w + 2), w + 2, 1}), engine_, nullptr);
+      plainDst_ = memory({dst, f32, memory::format_tag::nchw}, engine_, nullptr);
+      src_ = memory(pd.src_desc(), engine_);
+      dst_ = memory(pd.dst_desc(), engine_);
+      scratch_ = memory(pd.scratchpad_desc(), engine_);
+      weightsHeld_ = weight.contiguous();
+      biasHeld_ = bias.contiguous();
+      memory plainWeights({wei, f32, memory::format_tag::oihw}, engine_, weightsHeld_.data_ptr<float>());
+      weights_ = memory(pd.weights_desc(), engine_);
+      reorder(plainWeights, weights_).execute(stream_, plainWeights, weights_);
+      bias_ = memory({bia, f32, memory::format_tag::x}, engine_, biasHeld_.data_ptr<float>());
+      toBlocked_ = reorder(plainSrc_, src_);
+      fromBlocked_ = reorder(dst_, plainDst_);
+      stream_.wait();
+      ok_ = true;
+    } catch (const dnnl::error&) {
+      ok_ = false;  // no Winograd kernel for this CPU or shape
+    }
+  }
+  bool ok() const { return ok_; }
+  // `in` [1, C, h + 2, w + 2] (rows of planes of planeRows) and `out` [1, O, h, w], contiguous.
+  void run(const torch::Tensor& in, const torch::Tensor& out) {
+    plainSrc_.set_data_handle(in.data_ptr<float>());
+    plainDst_.set_data_handle(out.data_ptr<float>());
+    toBlocked_.execute(stream_, plainSrc_, src_);
+    conv_.execute(stream_, {{DNNL_ARG_SRC, src_}, {DNNL_ARG_WEIGHTS, weights_}, {DNNL_ARG_BIAS, bias_},
+                            {DNNL_ARG_DST, dst_}, {DNNL_ARG_SCRATCHPAD, scratch_}});
+    fromBlocked_.execute(stream_, dst_, plainDst_);
+    stream_.wait();
+  }
+
+ private:
+  bool ok_ = false;
+  dnnl::engine engine_;
+  dnnl::stream stream_;
+  dnnl::convolution_forward conv_;
+  dnnl::reorder toBlocked_, fromBlocked_;
+  dnnl::memory plainSrc_, plainDst_, src_, dst_, weights_, bias_, scratch_;
+  torch::Tensor weightsHeld_, biasHeld_;
+};
+
 // Two threads, and the same bytes for one or two: every layer is cut in two
 // halves -- of its output channels, or of its rows for the first and last
 // convolutions (few outputs) -- each half a convolution of its own
@@ -471,6 +548,40 @@ class FastGenerator {
       ch /= 2, h *= 2, w *= 2;
     }
     lastInput_ = torch::zeros({1, ch * 16, (height + 8) / 4, (width + 8) / 4});
+    // The residual blocks' convolutions by Winograd where the CPU has it.
+    {
+      const int64_t bh = height >> c.downsampling, bw = width >> c.downsampling;
+      for (const auto& [first, second] : residual_) {
+        std::array<std::unique_ptr<WinogradConv>, 4> convs;
+        for (size_t half = 0; half < 2; ++half) {
+          convs[half] = std::make_unique<WinogradConv>(first[half].weight, first[half].bias, bh, bw);
+          convs[2 + half] = std::make_unique<WinogradConv>(second[half].weight, second[half].bias, bh, bw);
+        }
+        bool all = true;
+        for (const auto& conv : convs) all = all && conv->ok();
+        if (!all) {
+          winograd_.clear();
+          break;
+        }
+        winograd_.push_back(std::move(convs));
+        residualOut_.push_back({torch::empty({1, first[0].weight.size(0), bh, bw}), torch::empty({1, first[1].weight.size(0), bh, bw}),
+                                torch::empty({1, second[0].weight.size(0), bh, bw}), torch::empty({1, second[1].weight.size(0), bh, bw})});
+      }
+      if (winograd_.size() != residual_.size()) winograd_.clear(), residualOut_.clear();
+      // The last convolution, in its two halves of block rows (see next()).
+      const int64_t blockRows = height / 4, blockCols = width / 4, split = blockRows % 2 ? blockRows : blockRows / 2;
+      for (int64_t half = 0; half < 2; ++half) {
+        const int64_t from = half * split, to = std::min(blockRows, from + split);
+        if (from >= to) continue;
+        auto conv = std::make_unique<WinogradConv>(last_.weight, last_.bias, to - from, blockCols, lastInput_.size(2));
+        if (!conv->ok()) {
+          lastWinograd_[0].reset(), lastWinograd_[1].reset();
+          break;
+        }
+        lastWinograd_[size_t(half)] = std::move(conv);
+        lastOut_[size_t(half)] = torch::empty({1, last_.weight.size(0), to - from, blockCols});
+      }
+    }
     for (int64_t px = 0; px < width + 6; ++px) columns_.push_back(reflect(px - 3, width));
     output_ = torch::empty({3, int64_t(height) * width});
     const int n = threads > 0 ? threads : int(std::thread::hardware_concurrency());
@@ -533,16 +644,24 @@ class FastGenerator {
         }
       });
     }
+    // A residual block's convolution k (0: first, 1: second) of half h.
+    auto blockConv = [&](size_t b, int k, int h, const torch::Tensor& source) {
+      if (!winograd_.empty()) {
+        const torch::Tensor& t = residualOut_[b][size_t(2 * k + h)];
+        winograd_[b][size_t(2 * k + h)]->run(source, t);
+        return t;
+      }
+      const Conv& c = k == 0 ? residual_[b].first[size_t(h)] : residual_[b].second[size_t(h)];
+      return at::conv2d(source, c.weight, c.bias).contiguous();
+    };
     for (size_t b = 0; b < residual_.size(); ++b) {
       both([&](int h) {
-        const Conv& c = residual_[b].first[h];
-        const torch::Tensor t = at::conv2d(paddedStream_, c.weight, c.bias).contiguous();
+        const torch::Tensor t = blockConv(b, 0, h, paddedStream_);
         normalize(t, 0, t.size(1), h * t.size(1), true, torch::Tensor(), &paddedInner_);
       });
       const bool last = b + 1 == residual_.size();
       both([&](int h) {
-        const Conv& c = residual_[b].second[h];
-        const torch::Tensor t = at::conv2d(paddedInner_, c.weight, c.bias).contiguous();
+        const torch::Tensor t = blockConv(b, 1, h, paddedInner_);
         addNormalized(t, h * t.size(1), stream_, last ? nullptr : &paddedStream_, last ? &upInput_[0] : nullptr);
       });
     }
@@ -560,7 +679,14 @@ class FastGenerator {
     both([&](int h) {
       const int64_t from = h * split, to = std::min(bh, from + split);
       if (from >= to) return;
-      torch::Tensor y = at::conv2d(lastInput_.slice(2, from, to + 2), last_.weight, last_.bias).contiguous();
+      const torch::Tensor input = lastInput_.slice(2, from, to + 2);
+      torch::Tensor y;
+      if (lastWinograd_[size_t(h)]) {
+        y = lastOut_[size_t(h)];
+        lastWinograd_[size_t(h)]->run(input, y);
+      } else {
+        y = at::conv2d(input, last_.weight, last_.bias).contiguous();
+      }
       y.tanh_();
       const float* yp = y.data_ptr<float>();
       const int64_t rows = to - from;
@@ -865,6 +991,12 @@ class FastGenerator {
   std::vector<torch::Tensor> downInput_, upInput_;
   std::vector<float> scratch_;
   std::vector<int64_t> columns_;  // the last convolution's padded columns -> the frame's (reflected)
+  // Per residual block, its two convolutions' halves by Winograd (first h0,
+  // h1, second h0, h1) and their outputs; empty: at::conv2d's direct kernel.
+  std::vector<std::array<std::unique_ptr<WinogradConv>, 4>> winograd_;
+  std::vector<std::array<torch::Tensor, 4>> residualOut_;
+  std::array<std::unique_ptr<WinogradConv>, 2> lastWinograd_;  // the last convolution's halves, or none
+  std::array<torch::Tensor, 2> lastOut_;
   // The worker thread (two threads or more) and its one job at a time.
   std::thread worker_;
   std::mutex mutex_;
