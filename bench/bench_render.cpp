@@ -10,7 +10,8 @@
 // CPU time a frame (all threads) is printed beside the wall time: it is the
 // steadier figure when other jobs share the machine. "bits" is a hash of
 // every frame's float pixels: an optimization that should not change the
-// image must not change it.
+// image must not change it. Hashing is left out of the times (it is 1 ms a
+// frame on one thread, a tenth of a frame at one sample).
 //
 //   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]] [--no-psnr]
 #include <algorithm>
@@ -169,7 +170,7 @@ int main(int argc, char** argv) {
     pose.tz = scene.headDistance;
     Framebuffer fb;
     uint64_t rays = 0, bits = 0xcbf29ce484222325ull;  // FNV-1a over the frames' floats
-    double renderTime = 0;
+    double renderTime = 0, hashing = 0;
     const auto t0 = std::chrono::steady_clock::now();
     const double cpu0 = bench::processCpuSeconds();
     for (int f = 0; f < frames; ++f) {
@@ -179,14 +180,16 @@ int main(int argc, char** argv) {
       renderer.render(uint32_t(f), fb);
       renderTime += secondsSince(r0);
       rays += renderer.lastRayCount();
+      const auto h0 = std::chrono::steady_clock::now();  // the check is not the renderer's time
       for (float v : fb.rgb) {
         uint32_t u;
         std::memcpy(&u, &v, 4);
         bits = (bits ^ u) * 0x100000001b3ull;
       }
+      hashing += secondsSince(h0);
     }
-    const double total = secondsSince(t0);
-    const double cpu = bench::processCpuSeconds() - cpu0;
+    const double total = secondsSince(t0) - hashing;
+    const double cpu = bench::processCpuSeconds() - cpu0 - hashing;  // one thread hashes
     const double dB = quality ? psnr(renderFrames(scene, qualityFrames)) : std::nan("");
     if (setting.spp == 1) raw = renderer.rawIntersectRaysPerSecond(20);
     if (setting.spp == 4 && setting.contrast == 0) uniform4 = frames / total;
