@@ -412,42 +412,61 @@ namespace {
 //     outputs) runs on its input rearranged in 4x4 blocks ("space to
 //     depth"): a 3x3 convolution from 16x the channels to 48 outputs, the
 //     4x4 pixels of each of the 3 output channels, the same products;
-//   - the residual blocks' 3x3 convolutions and that last one run oneDNN's
-//     Winograd kernel where the CPU has one (WinogradConv: about half the
-//     time, within 1e-6), the direct one elsewhere: the bytes are the same
-//     for any thread count, but may differ between CPUs of other kinds.
-// A residual block's 3x3 convolution (stride 1, its input already padded)
-// by oneDNN's Winograd kernel: on AVX-512 it takes about half the direct
-// kernel's time at the blocks' 64 channels (0.83 vs 1.57 ms at 64x64 here,
-// reorders included), within 1e-6 of its values. Where the CPU has no such
-// kernel, ok() is false and at::conv2d's direct one runs instead. One
+//   - every convolution is a oneDNN primitive made once (DnnlConv), and the
+//     residual blocks' 3x3 convolutions and that last one run its Winograd
+//     kernel where the CPU has one (about half the time, within 1e-6), the
+//     direct one elsewhere: the bytes are the same for any thread count,
+//     but may differ between CPUs of other kinds.
+// One of the generator's convolutions as a oneDNN primitive made once:
+// its weights reordered once into the kernel's layout (ATen's conv2d does
+// it on every call), its input and output plain [1, C, H, W] buffers the
+// caller owns, reordered to and from the kernel's blocked layouts. A 3x3,
+// stride-1 convolution with 16k channels in and out (the residual blocks',
+// and the last one over 4x4 blocks) takes oneDNN's Winograd kernel where
+// the CPU has one (AVX-512 here): about half the direct kernel's time (0.83
+// vs 1.57 ms at 64 channels, 64x64, reorders included), within 1e-6 of its
+// values. Elsewhere, or for other shapes, the direct kernel (brgconv). If
+// oneDNN makes neither, ok() is false and at::conv2d runs instead. One
 // instance runs on one thread at a time (its own stream and scratchpad).
-class WinogradConv {
+class DnnlConv {
  public:
-  // weight [O, C, 3, 3], bias [O]; the output is [1, O, h, w]. The input's
-  // planes may be taller than its h + 2 rows (`planeRows`): then it is a
-  // slice of rows of a bigger tensor.
-  WinogradConv(const torch::Tensor& weight, const torch::Tensor& bias, int64_t h, int64_t w, int64_t planeRows = 0) {
+  // weight [O, C, k, k], bias [O]; the input is [1, C, inH, inW], the
+  // output [1, O, h, w], as at::conv2d with `stride` and zero padding `pad`
+  // makes it (the padding after the frame is what that leaves over). The
+  // input's planes may be taller than the rows it reads (`planeRows`): then
+  // it is a slice of rows of a bigger tensor.
+  DnnlConv(const torch::Tensor& weight, const torch::Tensor& bias, int64_t inH, int64_t inW, int64_t h, int64_t w,
+           int64_t stride = 1, int64_t pad = 0, int64_t planeRows = 0) {
     using namespace dnnl;
-    const int64_t out = weight.size(0), in = weight.size(1);
-    if (weight.size(2) != 3 || weight.size(3) != 3 || out % 16 || in % 16) return;
+    const int64_t out = weight.size(0), in = weight.size(1), k = weight.size(2);
+    const int64_t padBottom = (h - 1) * stride + k - inH - pad, padRight = (w - 1) * stride + k - inW - pad;
+    const bool winograd = k == 3 && stride == 1 && pad == 0 && out % 16 == 0 && in % 16 == 0;
     try {
       static engine cpu(engine::kind::cpu, 0);
       engine_ = cpu;
       stream_ = stream(engine_);
-      const memory::dims src{1, in, h + 2, w + 2}, wei{out, in, 3, 3}, bia{out}, dst{1, out, h, w};
+      const memory::dims src{1, in, inH, inW}, wei{out, in, k, k}, bia{out}, dst{1, out, h, w};
       const auto f32 = memory::data_type::f32;
       const auto any = memory::format_tag::any;
-      const convolution_forward::desc d(prop_kind::forward_inference, algorithm::convolution_winograd,
-                                        memory::desc(src, f32, any), memory::desc(wei, f32, any),
-                                        memory::desc(bia, f32, memory::format_tag::x), memory::desc(dst, f32, any),
-                                        {1, 1}, {0, 0}, {0, 0});
       primitive_attr attr;
       attr.set_scratchpad_mode(scratchpad_mode::user);
-      const convolution_forward::primitive_desc pd(d, attr, engine_);
+      auto make = [&](algorithm a) {
+        const convolution_forward::desc d(prop_kind::forward_inference, a, memory::desc(src, f32, any),
+                                          memory::desc(wei, f32, any), memory::desc(bia, f32, memory::format_tag::x),
+                                          memory::desc(dst, f32, any), {stride, stride}, {pad, pad},
+                                          {padBottom, padRight});
+        return convolution_forward::primitive_desc(d, attr, engine_);
+      };
+      convolution_forward::primitive_desc pd;
+      try {
+        pd = make(winograd ? algorithm::convolution_winograd : algorithm::convolution_direct);
+      } catch (const dnnl::error&) {
+        if (!winograd) throw;
+        pd = make(algorithm::convolution_direct);  // no Winograd kernel for this CPU
+      }
       conv_ = convolution_forward(pd);
-      const int64_t rows = planeRows > 0 ? planeRows : h + 2;
-      plainSrc_ = memory(memory::desc(src, f32, memory::dims{in * rows * (w + 2), rows * (w + 2), w + 2, 1}), engine_, nullptr);
+      const int64_t rows = planeRows > 0 ? planeRows : inH;
+      plainSrc_ = memory(memory::desc(src, f32, memory::dims{in * rows * inW, rows * inW, inW, 1}), engine_, nullptr);
       plainDst_ = memory({dst, f32, memory::format_tag::nchw}, engine_, nullptr);
       src_ = memory(pd.src_desc(), engine_);
       dst_ = memory(pd.dst_desc(), engine_);
@@ -463,13 +482,14 @@ class WinogradConv {
       stream_.wait();
       ok_ = true;
     } catch (const dnnl::error&) {
-      ok_ = false;  // no Winograd kernel for this CPU or shape
+      ok_ = false;
     }
   }
   bool ok() const { return ok_; }
-  // `in` [1, C, h + 2, w + 2] (rows of planes of planeRows) and `out` [1, O, h, w], contiguous.
-  void run(const torch::Tensor& in, const torch::Tensor& out) {
-    plainSrc_.set_data_handle(in.data_ptr<float>());
+  // `in` (its first element where the convolution reads from) and `out`
+  // [1, O, h, w], contiguous.
+  void run(const float* in, const torch::Tensor& out) {
+    plainSrc_.set_data_handle(const_cast<float*>(in));
     plainDst_.set_data_handle(out.data_ptr<float>());
     toBlocked_.execute(stream_, plainSrc_, src_);
     conv_.execute(stream_, {{DNNL_ARG_SRC, src_}, {DNNL_ARG_WEIGHTS, weights_}, {DNNL_ARG_BIAS, bias_},
@@ -548,38 +568,41 @@ class FastGenerator {
       ch /= 2, h *= 2, w *= 2;
     }
     lastInput_ = torch::zeros({1, ch * 16, (height + 8) / 4, (width + 8) / 4});
-    // The residual blocks' convolutions by Winograd where the CPU has it.
+    // Every convolution's halves as oneDNN primitives, made once (DnnlConv).
     {
-      const int64_t bh = height >> c.downsampling, bw = width >> c.downsampling;
-      for (const auto& [first, second] : residual_) {
-        std::array<std::unique_ptr<WinogradConv>, 4> convs;
-        for (size_t half = 0; half < 2; ++half) {
-          convs[half] = std::make_unique<WinogradConv>(first[half].weight, first[half].bias, bh, bw);
-          convs[2 + half] = std::make_unique<WinogradConv>(second[half].weight, second[half].bias, bh, bw);
+      auto plan = [](const Conv& conv, int64_t inRows, int64_t inCols, int64_t rows, int64_t cols, int64_t stride = 1,
+                     int64_t pad = 0, int64_t planeRows = 0) {
+        Step st;
+        st.dnnl = std::make_unique<DnnlConv>(conv.weight, conv.bias, inRows, inCols, rows, cols, stride, pad, planeRows);
+        if (st.dnnl->ok()) {
+          st.out = torch::empty({1, conv.weight.size(0), rows, cols});
+        } else {
+          st.dnnl.reset();
         }
-        bool all = true;
-        for (const auto& conv : convs) all = all && conv->ok();
-        if (!all) {
-          winograd_.clear();
-          break;
-        }
-        winograd_.push_back(std::move(convs));
-        residualOut_.push_back({torch::empty({1, first[0].weight.size(0), bh, bw}), torch::empty({1, first[1].weight.size(0), bh, bw}),
-                                torch::empty({1, second[0].weight.size(0), bh, bw}), torch::empty({1, second[1].weight.size(0), bh, bw})});
+        return st;
+      };
+      const int64_t H = height, W = width;
+      for (size_t half = 0; half < 2; ++half) firstSteps_[half] = plan(first_, H / 2 + 6, W + 6, H / 2, W, 1, 0, H + 6);
+      int64_t dh = H, dw = W;
+      for (const Halves& d : down_) {
+        downSteps_.push_back({plan(d[0], dh, dw, dh / 2, dw / 2, 2, 1), plan(d[1], dh, dw, dh / 2, dw / 2, 2, 1)});
+        dh /= 2, dw /= 2;
       }
-      if (winograd_.size() != residual_.size()) winograd_.clear(), residualOut_.clear();
+      for (const auto& [one, two] : residual_) {
+        auto step = [&](const Conv& conv) { return plan(conv, dh + 2, dw + 2, dh, dw); };
+        residualSteps_.push_back({step(one[0]), step(one[1]), step(two[0]), step(two[1])});
+      }
+      for (const Halves& u : up_) {
+        upSteps_.push_back({plan(u[0], dh + 1, dw + 1, dh, dw), plan(u[1], dh + 1, dw + 1, dh, dw)});
+        dh *= 2, dw *= 2;
+      }
       // The last convolution, in its two halves of block rows (see next()).
-      const int64_t blockRows = height / 4, blockCols = width / 4, split = blockRows % 2 ? blockRows : blockRows / 2;
+      const int64_t blockRows = H / 4, blockCols = W / 4, split = blockRows % 2 ? blockRows : blockRows / 2;
       for (int64_t half = 0; half < 2; ++half) {
         const int64_t from = half * split, to = std::min(blockRows, from + split);
-        if (from >= to) continue;
-        auto conv = std::make_unique<WinogradConv>(last_.weight, last_.bias, to - from, blockCols, lastInput_.size(2));
-        if (!conv->ok()) {
-          lastWinograd_[0].reset(), lastWinograd_[1].reset();
-          break;
+        if (from < to) {
+          lastSteps_[size_t(half)] = plan(last_, to - from + 2, blockCols + 2, to - from, blockCols, 1, 0, lastInput_.size(2));
         }
-        lastWinograd_[size_t(half)] = std::move(conv);
-        lastOut_[size_t(half)] = torch::empty({1, last_.weight.size(0), to - from, blockCols});
       }
     }
     for (int64_t px = 0; px < width + 6; ++px) columns_.push_back(reflect(px - 3, width));
@@ -626,16 +649,13 @@ class FastGenerator {
     // on two threads or one after the other.
     // The 7x7 convolution in two halves of its rows.
     torch::Tensor x[2];
-    both([&](int h) {
-      x[h] = at::conv2d(input_.slice(2, h * H / 2, (h + 1) * H / 2 + 6), first_.weight, first_.bias).contiguous();
-    });
+    both([&](int h) { x[h] = apply(firstSteps_[size_t(h)], input_.slice(2, h * H / 2, (h + 1) * H / 2 + 6), first_); });
     const int64_t c0 = x[0].size(1) / 2;
     both([&](int h) { normalizeHalves(x, h * c0, (h + 1) * c0, downInput_[0]); });
     const bool blocks = !residual_.empty();
     for (size_t i = 0; i < down_.size(); ++i) {
       both([&](int h) {
-        const torch::Tensor y =
-            at::conv2d(downInput_[i], down_[i][h].weight, down_[i][h].bias, {2, 2}, {1, 1}).contiguous();
+        const torch::Tensor y = apply(downSteps_[i][size_t(h)], downInput_[i], down_[i][size_t(h)], 2, 1);
         const int64_t n = y.size(1), offset = h * n;
         if (i + 1 < down_.size()) {
           normalize(y, 0, n, offset, true, downInput_[i + 1]);
@@ -644,31 +664,21 @@ class FastGenerator {
         }
       });
     }
-    // A residual block's convolution k (0: first, 1: second) of half h.
-    auto blockConv = [&](size_t b, int k, int h, const torch::Tensor& source) {
-      if (!winograd_.empty()) {
-        const torch::Tensor& t = residualOut_[b][size_t(2 * k + h)];
-        winograd_[b][size_t(2 * k + h)]->run(source, t);
-        return t;
-      }
-      const Conv& c = k == 0 ? residual_[b].first[size_t(h)] : residual_[b].second[size_t(h)];
-      return at::conv2d(source, c.weight, c.bias).contiguous();
-    };
     for (size_t b = 0; b < residual_.size(); ++b) {
       both([&](int h) {
-        const torch::Tensor t = blockConv(b, 0, h, paddedStream_);
+        const torch::Tensor t = apply(residualSteps_[b][size_t(h)], paddedStream_, residual_[b].first[size_t(h)]);
         normalize(t, 0, t.size(1), h * t.size(1), true, torch::Tensor(), &paddedInner_);
       });
       const bool last = b + 1 == residual_.size();
       both([&](int h) {
-        const torch::Tensor t = blockConv(b, 1, h, paddedInner_);
+        const torch::Tensor t = apply(residualSteps_[b][size_t(2 + h)], paddedInner_, residual_[b].second[size_t(h)]);
         addNormalized(t, h * t.size(1), stream_, last ? nullptr : &paddedStream_, last ? &upInput_[0] : nullptr);
       });
     }
     // Upsampling: the four phases as channels, normalized together.
     for (size_t i = 0; i < up_.size(); ++i) {
       both([&](int h) {
-        const torch::Tensor y = at::conv2d(upInput_[i], up_[i][h].weight, up_[i][h].bias).contiguous();
+        const torch::Tensor y = apply(upSteps_[i][size_t(h)], upInput_[i], up_[i][size_t(h)]);
         interleavePhases(y, h * y.size(1) / 4, i + 1 < up_.size() ? &upInput_[i + 1] : nullptr);
       });
     }
@@ -679,14 +689,7 @@ class FastGenerator {
     both([&](int h) {
       const int64_t from = h * split, to = std::min(bh, from + split);
       if (from >= to) return;
-      const torch::Tensor input = lastInput_.slice(2, from, to + 2);
-      torch::Tensor y;
-      if (lastWinograd_[size_t(h)]) {
-        y = lastOut_[size_t(h)];
-        lastWinograd_[size_t(h)]->run(input, y);
-      } else {
-        y = at::conv2d(input, last_.weight, last_.bias).contiguous();
-      }
+      torch::Tensor y = apply(lastSteps_[size_t(h)], lastInput_.slice(2, from, to + 2), last_);
       y.tanh_();
       const float* yp = y.data_ptr<float>();
       const int64_t rows = to - from;
@@ -713,6 +716,17 @@ class FastGenerator {
   struct Conv {
     torch::Tensor weight, bias;
   };
+  // One half of a convolution as run: oneDNN's primitive and its output
+  // buffer, or (no primitive) at::conv2d.
+  struct Step {
+    std::unique_ptr<DnnlConv> dnnl;
+    torch::Tensor out;
+  };
+  static torch::Tensor apply(Step& st, const torch::Tensor& input, const Conv& c, int64_t stride = 1, int64_t pad = 0) {
+    if (!st.dnnl) return at::conv2d(input, c.weight, c.bias, {stride, stride}, {pad, pad}).contiguous();
+    st.dnnl->run(input.data_ptr<float>(), st.out);
+    return st.out;
+  }
   using Halves = std::array<Conv, 2>;
 
   // The first and second half of a convolution's output channels.
@@ -991,12 +1005,11 @@ class FastGenerator {
   std::vector<torch::Tensor> downInput_, upInput_;
   std::vector<float> scratch_;
   std::vector<int64_t> columns_;  // the last convolution's padded columns -> the frame's (reflected)
-  // Per residual block, its two convolutions' halves by Winograd (first h0,
-  // h1, second h0, h1) and their outputs; empty: at::conv2d's direct kernel.
-  std::vector<std::array<std::unique_ptr<WinogradConv>, 4>> winograd_;
-  std::vector<std::array<torch::Tensor, 4>> residualOut_;
-  std::array<std::unique_ptr<WinogradConv>, 2> lastWinograd_;  // the last convolution's halves, or none
-  std::array<torch::Tensor, 2> lastOut_;
+  // Each convolution's halves as planned (a residual block's: its first
+  // convolution's two, then its second's).
+  std::array<Step, 2> firstSteps_, lastSteps_;
+  std::vector<std::array<Step, 2>> downSteps_, upSteps_;
+  std::vector<std::array<Step, 4>> residualSteps_;
   // The worker thread (two threads or more) and its one job at a time.
   std::thread worker_;
   std::mutex mutex_;
