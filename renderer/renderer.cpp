@@ -434,6 +434,7 @@ struct Renderer::Impl {
   // run in any order on any thread.
   // `spp` samples for each pixel of the tile, or only for those `only` (a
   // mask over the whole frame) marks; their results replace what fb held.
+  // `centre`: the one-sample pass, at pixel centres and lights' axes.
   void renderTile(int tile, uint32_t frame, Framebuffer& fb, uint32_t aovs, uint32_t spp, const uint8_t* only,
                   bool centre = false) {
     static thread_local FlushDenormals ftz;
@@ -555,7 +556,7 @@ struct Renderer::Impl {
             if (++nextSample == first + count) nextSample = first, ++nextPixel;
             pixel[l] = i;
             key[l] = sampleKey(pixelH[size_t(i)], si);
-            float dx = 0.5f, dy = 0.5f;  // the first pass of adaptive sampling: the pixel's centre
+            float dx = 0.5f, dy = 0.5f;  // the one-sample pass: the pixel's centre
             if (!centre) pixelOffset(key[l], si, grid, dx, dy);
             dir[l] = cam.direction(float(pixelX[size_t(i)]) + dx, float(pixelY[size_t(i)]) + dy).normalized();
           } else {
@@ -643,7 +644,10 @@ struct Renderer::Impl {
               if (!facing[l]) continue;
               ++facingCount;
               d[l] = toLight;
-              if (light.shadows && light.angularRadiusDegrees > 0) {
+              // The first pass's shadow ray goes along the light's axis (the
+              // penumbra's middle, not one noisy point of it); the refining
+              // samples, where an edge shows, sample the cone.
+              if (light.shadows && light.angularRadiusDegrees > 0 && !centre) {
                 d[l] = cone.sample(sample1D(key[l], 2 + 2 * uint32_t(li)), sample1D(key[l], 3 + 2 * uint32_t(li)));
               }
             }
@@ -829,7 +833,7 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
     });
   };
   if (!adaptive) {
-    pass(spp, nullptr, false);
+    pass(spp, nullptr, spp == 1);  // one sample: the first pass's, alone
   } else {
     // Adaptive anti-aliasing: one sample everywhere, then all `spp` (the
     // same samples a uniform render takes) where that image has an edge.

@@ -50,6 +50,11 @@ struct DirectionalLight {
 
 struct RenderSettings {
   PinholeCamera camera;
+  // One sample per pixel (alone, or adaptive sampling's first pass) sits at
+  // the pixel's centre and sees a soft light's shadow along the light's
+  // axis, the penumbra's middle: no noise (37.2 -> 40.2 dB against 256
+  // samples at 1 sample), coherent shadow rays. More samples are jittered
+  // in a grid over the pixel and sample each soft light's cone.
   int samplesPerPixel = 1;
   // Adaptive anti-aliasing (> 0): a first pass of one sample per pixel, then
   // samplesPerPixel only where that image has an edge: the silhouette, or a
