@@ -363,17 +363,11 @@ struct Renderer::Impl {
         nearGeometry[size_t(ty * tilesX + tx)] = nearby;
       }
     }
-    auto luminance = [&](size_t p) {
-      const float l = 0.2126f * fb.rgb[3 * p] + 0.7152f * fb.rgb[3 * p + 1] + 0.0722f * fb.rgb[3 * p + 2];
-      return std::sqrt(std::max(0.0f, l));
+    auto luminance = [](const float* rgb) {
+      return std::sqrt(std::max(0.0f, 0.2126f * rgb[0] + 0.7152f * rgb[1] + 0.0722f * rgb[2]));
     };
-    // What the first pass leaves in a tile nothing reaches (one sample, summed and divided as renderTile does).
-    const float plain = [&] {
-      Eigen::Vector3f sum = Eigen::Vector3f::Zero();
-      sum += s.background;
-      const Eigen::Vector3f c = sum / 1.0f;
-      return std::sqrt(std::max(0.0f, 0.2126f * c.x() + 0.7152f * c.y() + 0.0722f * c.z()));
-    }();
+    // A tile nothing reaches holds the background colour itself (its one sample).
+    const float plain = luminance(s.background.data());
     const float threshold = s.adaptiveContrast;
     auto overTiles = [&](auto&& body) {
       tbb::parallel_for(tbb::blocked_range<int>(0, tilesY, 1), [&](const tbb::blocked_range<int>& r) {
@@ -389,7 +383,7 @@ struct Renderer::Impl {
         const bool near = nearGeometry[tile] != 0;
         for (int y = y0; y < y1; ++y) {
           for (size_t p = size_t(y) * size_t(W) + size_t(x0); p < size_t(y) * size_t(W) + size_t(x1); ++p) {
-            display[p] = near ? luminance(p) : plain;
+            display[p] = near ? luminance(&fb.rgb[3 * p]) : plain;
           }
         }
       });
@@ -399,7 +393,9 @@ struct Renderer::Impl {
           return;
         }
         // Separable: the 3-wide minimum and maximum along each row of the
-        // tile and the rows above and below it, then down the columns.
+        // tile and the rows above and below it, then down the columns. A
+        // neighbour's coverage differs from the pixel's exactly when the
+        // neighbourhood's coverage minimum and maximum differ.
         constexpr int kSpan = kTile + 2;
         float lo[kSpan][kTile], hi[kSpan][kTile], alo[kSpan][kTile], ahi[kSpan][kTile];
         const int w = x1 - x0, rowsIn = (y1 - y0) + 2;
