@@ -51,7 +51,8 @@ echo "== eval video"
 
 echo "== summary (human speech against synthetic speech)"
 awk -F, 'NR > 1 {
-  kind = ($1 ~ /human-/) ? "human" : "synthetic"
+  name = $1; sub(/.*\//, "", name)  # the file name alone: the default WORK path holds "human-" too
+  kind = (name ~ /^human-/) ? "human" : "synthetic"
   n[kind]++; amp[kind] += $7; corr[kind] += $9
   face = (face == "" || $4 < face) ? $4 : face
   off = $8 < 0 ? -$8 : $8; if (off > worst) worst = off
