@@ -1,7 +1,9 @@
 // Renderer throughput on the built-in head deforming every frame (the jaw
 // opening and closing, as in speech), at 512x512 with the default scene's
 // shadowed key light: frames/s at 1 and 4 samples per pixel (uniform) and
-// with adaptive anti-aliasing, each with its PSNR against a 256-sample
+// with adaptive anti-aliasing (its first pass tracing every pixel, and as
+// the default scene has it, a checkerboard filled between), each with its
+// PSNR against a 256-sample
 // render of the same frames, and the
 // renderer's rays/s beside Embree's raw rtcIntersect1 throughput on the same
 // mesh in the same run (printed as a ratio). Also the morphable model's
@@ -125,9 +127,10 @@ int main(int argc, char** argv) {
     }
     return v;
   };
-  auto sceneWith = [&](int spp, double contrast) {
+  auto sceneWith = [&](int spp, double contrast, double interpolate = 0) {
     Scene scene = loadScene("", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size),
-                                 "samples=" + std::to_string(spp), "adaptive_contrast=" + std::to_string(contrast)});
+                                 "samples=" + std::to_string(spp), "adaptive_contrast=" + std::to_string(contrast),
+                                 "interpolate_contrast=" + std::to_string(interpolate)});
     scene.render.threads = threads;
     return scene;
   };
@@ -157,14 +160,18 @@ int main(int argc, char** argv) {
 
   struct Setting {
     int spp;
-    double contrast;  // adaptive_contrast; 0: uniform
+    double contrast;     // adaptive_contrast; 0: uniform
+    double interpolate;  // interpolate_contrast; 0: the first pass traces every pixel
   };
-  const RenderSettings defaults = loadScene("", {}).render;  // the default scene's: 9 spp, adaptive 0.3
-  std::vector<Setting> settings = {{1, 0}, {4, 0}, {defaults.samplesPerPixel, defaults.adaptiveContrast}};
-  for (double c : contrasts) settings.push_back({extraSpp, c});
+  // The default scene's: 9 spp, adaptive 0.3, the first pass filled between a checkerboard (0.1).
+  const RenderSettings defaults = loadScene("", {}).render;
+  std::vector<Setting> settings = {{1, 0, 0}, {4, 0, 0},
+                                   {defaults.samplesPerPixel, defaults.adaptiveContrast, 0},
+                                   {defaults.samplesPerPixel, defaults.adaptiveContrast, defaults.interpolateContrast}};
+  for (double c : contrasts) settings.push_back({extraSpp, c, defaults.interpolateContrast});
   double raw = 0, uniform4 = 0;
   for (const Setting& setting : settings) {
-    const Scene scene = sceneWith(setting.spp, setting.contrast);
+    const Scene scene = sceneWith(setting.spp, setting.contrast, setting.interpolate);
     Renderer renderer(scene.render, renderMeshFor(model));
     HeadPose pose;
     pose.tz = scene.headDistance;
@@ -193,9 +200,11 @@ int main(int argc, char** argv) {
     const double dB = quality ? psnr(renderFrames(scene, qualityFrames)) : std::nan("");
     if (setting.spp == 1) raw = renderer.rawIntersectRaysPerSecond(20);
     if (setting.spp == 4 && setting.contrast == 0) uniform4 = frames / total;
-    const std::string name = setting.contrast > 0 ? fmt::format("{} spp adaptive ({:.3g})", setting.spp, setting.contrast)
-                                                  : fmt::format("{} spp uniform", setting.spp);
-    std::printf("  %-24s %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms; CPU %.1f ms a frame), "
+    const std::string name = setting.contrast <= 0      ? fmt::format("{} spp uniform", setting.spp)
+                             : setting.interpolate <= 0 ? fmt::format("{} spp adaptive ({:.3g}), all", setting.spp, setting.contrast)
+                                                        : fmt::format("{} spp adaptive ({:.3g}, {:.3g})", setting.spp,
+                                                                      setting.contrast, setting.interpolate);
+    std::printf("  %-30s %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms; CPU %.1f ms a frame), "
                 "%.1f Mrays/s, PSNR %.2f dB against 256 spp, bits %016llx%s\n",
                 name.c_str(), frames / total, 1000 * total / frames, 1000 * renderTime / frames, 1000 * cpu / frames,
                 rays / renderTime / 1e6, dB, static_cast<unsigned long long>(bits),

@@ -424,6 +424,79 @@ struct Renderer::Impl {
     });
   }
 
+  // Adaptive sampling's first pass can trace half the pixels of the tiles
+  // geometry reaches, a checkerboard (`traceFirst`), and fill each other
+  // pixel with the mean of its four traced neighbours where they agree: all
+  // covered or none, and every channel's display-referred span within
+  // interpolateContrast. fillBetween fills those and marks the rest
+  // (`traceSecond`) to be traced. Smooth skin and cloth then cost half the
+  // camera and shadow rays; what changes across two pixels is traced as
+  // before. Each filled pixel reads only traced ones, so the result does not
+  // depend on the order or the threads.
+  std::vector<uint8_t> traceFirst, traceSecond;
+  void checkerboard() {
+    const int W = s.camera.width, H = s.camera.height;
+    const int tilesX = (W + kTile - 1) / kTile;
+    traceFirst.resize(size_t(W) * size_t(H));
+    for (int y = 0; y < H; ++y) {
+      for (int x = 0; x < W; ++x) {
+        const bool reached = occupied[size_t((y / kTile) * tilesX + x / kTile)] != 0;
+        traceFirst[size_t(y) * size_t(W) + size_t(x)] = !reached || ((x + y) & 1) == 0;  // background tiles: all of it, untraced
+      }
+    }
+  }
+  void fillBetween(Framebuffer& fb, uint32_t aovs) {
+    const int W = s.camera.width, H = s.camera.height;
+    traceSecond.assign(size_t(W) * size_t(H), 0);
+    const float threshold = s.interpolateContrast;
+    auto mean = [](std::vector<float>& v, size_t p, const size_t (&q)[4], int channels) {
+      for (int c = 0; c < channels; ++c) {
+        auto at = [&](size_t n) { return v[size_t(channels) * n + size_t(c)]; };
+        v[size_t(channels) * p + size_t(c)] = ((at(q[0]) + at(q[1])) + (at(q[2]) + at(q[3]))) * 0.25f;
+      }
+    };
+    arena->execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, H, 4), [&](const tbb::blocked_range<int>& r) {
+        for (int y = r.begin(); y < r.end(); ++y) {
+          for (int x = 0; x < W; ++x) {
+            const size_t p = size_t(y) * size_t(W) + size_t(x);
+            if (traceFirst[p]) continue;
+            if (x == 0 || y == 0 || x == W - 1 || y == H - 1) {  // fewer than four neighbours
+              traceSecond[p] = 1;
+              continue;
+            }
+            const size_t q[4] = {p - 1, p + 1, p - size_t(W), p + size_t(W)};
+            const float a = fb.alpha[q[0]];
+            bool agree = (a == 0 || a == 1) && a == fb.alpha[q[1]] && a == fb.alpha[q[2]] && a == fb.alpha[q[3]];
+            for (int c = 0; c < 3 && agree; ++c) {
+              float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+              for (size_t n : q) {
+                const float v = std::sqrt(std::max(0.0f, fb.rgb[3 * n + size_t(c)]));
+                lo = std::min(lo, v), hi = std::max(hi, v);
+              }
+              agree = hi - lo <= threshold;
+            }
+            if (!agree) {
+              traceSecond[p] = 1;
+              continue;
+            }
+            mean(fb.rgb, p, q, 3);
+            fb.alpha[p] = a;
+            if (a == 0) continue;  // AOVs hold only hits
+            if (aovs & kAovDepth) mean(fb.depth, p, q, 1);
+            if (aovs & kAovAlbedo) mean(fb.albedo, p, q, 3);
+            if (aovs & kAovUv) mean(fb.uv, p, q, 2);
+            if (aovs & kAovNormal) {
+              mean(fb.normal, p, q, 3);
+              Eigen::Map<Eigen::Vector3f> n(&fb.normal[3 * p]);
+              n.normalize();
+            }
+          }
+        }
+      });
+    });
+  }
+
   // Shades one tile a packet of kPacket samples at a time: their camera
   // rays, then each light's shadow rays and the AO rays as packets, then the
   // sums. Each pixel's result depends only on its own samples, so tiles can
@@ -833,7 +906,14 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
   } else {
     // Adaptive anti-aliasing: one sample everywhere, then all `spp` (the
     // same samples a uniform render takes) where that image has an edge.
-    pass(1, nullptr, true);
+    if (d.s.interpolateContrast > 0) {
+      d.checkerboard();
+      pass(1, d.traceFirst.data(), true);
+      d.fillBetween(out, aovs);
+      pass(1, d.traceSecond.data(), true);
+    } else {
+      pass(1, nullptr, true);
+    }
     d.refineMask(out);
     pass(spp, d.refine.data(), false);
   }

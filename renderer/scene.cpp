@@ -28,6 +28,7 @@ const char* kDefaultScene = R"json({
   },
   "samples": 9,                "//3": "samples per pixel (stratified 3x3) where the image has an edge",
   "adaptive_contrast": 0.3,    "//3a": "edge: a 3x3 luminance span above this (display-referred) in a 1-sample pass, or the silhouette; 0: samples everywhere",
+  "interpolate_contrast": 0.1, "//3c": "that pass traces a checkerboard, and fills a pixel between from its 4 neighbours where no channel spans more than this; 0: traces every pixel",
   "seed": 0,
   "animated_seed": true,       "//3b": "false: the same sample pattern every frame (no noise that moves)",
   "background": [0.06, 0.07, 0.09],
@@ -197,6 +198,7 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
   }
   if (top.has("samples")) r.samplesPerPixel = top.integer("samples", 1, 4096);  // per pixel
   if (top.has("adaptive_contrast")) r.adaptiveContrast = float(top.number("adaptive_contrast", 0, 1));
+  if (top.has("interpolate_contrast")) r.interpolateContrast = float(top.number("interpolate_contrast", 0, 1));
   if (top.has("seed")) r.seed = uint64_t(top.integer("seed", 0, 2147483647));
   if (top.has("animated_seed")) r.animatedSeed = top.boolean("animated_seed");
   // background: a linear RGB colour [r, g, b], or an image file (stretched to the frame).
