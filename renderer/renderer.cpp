@@ -439,9 +439,14 @@ struct Renderer::Impl {
     const int tilesX = (W + kTile - 1) / kTile;
     traceFirst.resize(size_t(W) * size_t(H));
     for (int y = 0; y < H; ++y) {
-      for (int x = 0; x < W; ++x) {
-        const bool reached = occupied[size_t((y / kTile) * tilesX + x / kTile)] != 0;
-        traceFirst[size_t(y) * size_t(W) + size_t(x)] = !reached || ((x + y) & 1) == 0;  // background tiles: all of it, untraced
+      uint8_t* row = &traceFirst[size_t(y) * size_t(W)];
+      for (int x0 = 0; x0 < W; x0 += kTile) {
+        const int x1 = std::min(W, x0 + kTile);
+        if (!occupied[size_t((y / kTile) * tilesX + x0 / kTile)]) {
+          std::fill(row + x0, row + x1, uint8_t(1));  // background tiles: all of it, untraced
+          continue;
+        }
+        for (int x = x0; x < x1; ++x) row[x] = ((x + y) & 1) == 0;
       }
     }
   }
@@ -470,11 +475,9 @@ struct Renderer::Impl {
             bool agree = (a == 0 || a == 1) && a == fb.alpha[q[1]] && a == fb.alpha[q[2]] && a == fb.alpha[q[3]];
             for (int c = 0; c < 3 && agree; ++c) {
               float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-              for (size_t n : q) {
-                const float v = std::sqrt(std::max(0.0f, fb.rgb[3 * n + size_t(c)]));
-                lo = std::min(lo, v), hi = std::max(hi, v);
-              }
-              agree = hi - lo <= threshold;
+              for (size_t n : q) lo = std::min(lo, fb.rgb[3 * n + size_t(c)]), hi = std::max(hi, fb.rgb[3 * n + size_t(c)]);
+              // sqrt is monotonic: the span of the square roots is that of the extremes'.
+              agree = std::sqrt(std::max(0.0f, hi)) - std::sqrt(std::max(0.0f, lo)) <= threshold;
             }
             if (!agree) {
               traceSecond[p] = 1;
