@@ -16,64 +16,41 @@
 #include "src/motion/posegan.h"
 
 namespace posetalk {
-LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel& model) {
+LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel& model) : LearnedMotion(o) { fitTo(model); }
+
+LearnedMotion::~LearnedMotion() = default;
+
+LearnedMotion::LearnedMotion(const LearnedMotionOptions& o) : options_(o) {
   // What the models hear, and at what rate: PGFace's, else (no face model:
   // the face is someone else's business) the pose model's or the dataset's.
-  std::unique_ptr<FaceGenerator> face;
   std::unique_ptr<PoseGenerator> pose;
   std::unique_ptr<DatasetInfo> data;
-  std::unique_ptr<ExpressionRetarget> retarget;
-  std::vector<std::string> predictedNames = model.expressionNames;  // of the modes the coefficients are of
   std::string featureType, rateOf;
   int fpsNum = 30, fpsDen = 1;
   if (!o.faceModel.empty()) {
-    face = std::make_unique<FaceGenerator>(o.faceModel);
-    const FaceModelInfo& fi = face->info();
-    if (fi.config.identityDims != model.identityCount() || fi.config.expressionDims != model.expressionCount()) {
-      // Another head than PGFace's (an ICT-FaceKit head, a glTF avatar):
-      // its expression modes are driven through the names they share with
-      // the modes PGFace predicts (ARKit's), its identity is its own.
-      auto cannot = [&](const std::string& why) {
-        fail("--face-model {}: drives a model of {} identity + {} expression modes, the head {} has {} + {}{} (give "
-             "--face-model loudness, or a PGFace trained on a dataset of this head: dataset synth --model, train pgface)",
-             o.faceModel, fi.config.identityDims, fi.config.expressionDims, model.name, model.identityCount(),
-             model.expressionCount(), why);
-      };
-      MorphableModel trainedOn;
-      try {
-        trainedOn = loadModelNamed(fi.morphableModel);
-      } catch (const Error&) {
-        cannot(fmt::format(", and its own model {} is not here to match names with", fi.morphableModel));
-      }
-      if (trainedOn.identityCount() != fi.config.identityDims || trainedOn.expressionCount() != fi.config.expressionDims) {
-        cannot(fmt::format(", and its own model {} is another now", fi.morphableModel));
-      }
-      retarget = std::make_unique<ExpressionRetarget>(trainedOn.expressionNames, model.expressionNames);
-      if (retarget->driven() == 0) cannot(", and none of the head's modes has a name of PGFace's (ARKit's: jawOpen, mouthClose, ...)");
-      predictedNames = trainedOn.expressionNames;
-    }
+    face_ = std::make_unique<FaceGenerator>(o.faceModel);
+    const FaceModelInfo& fi = face_->info();
     featureType = fi.featureType, fpsNum = fi.fpsNum, fpsDen = fi.fpsDen, rateOf = "--face-model " + o.faceModel;
   }
   if (o.poseBaseline == "random" || o.poseBaseline == "nn") {
     if (o.dataset.empty()) fail("--pose-model {}: needs --data, the dataset whose real poses it draws on", o.poseBaseline);
     data = std::make_unique<DatasetInfo>(readDataset(o.dataset));
-    if (!face) featureType = data->featureType, fpsNum = data->fpsNum, fpsDen = data->fpsDen, rateOf = "--data " + o.dataset;
+    if (!face_) featureType = data->featureType, fpsNum = data->fpsNum, fpsDen = data->fpsDen, rateOf = "--data " + o.dataset;
   } else if (o.poseBaseline.empty() || o.poseBaseline == "mean") {
     pose = std::make_unique<PoseGenerator>(o.poseModel);
     const PoseModelInfo& pi = pose->info();
-    if (!face) featureType = pi.featureType, fpsNum = pi.fpsNum, fpsDen = pi.fpsDen, rateOf = "--pose-model " + o.poseModel;
+    if (!face_) featureType = pi.featureType, fpsNum = pi.fpsNum, fpsDen = pi.fpsDen, rateOf = "--pose-model " + o.poseModel;
   } else {
     fail("pose baseline {}: expected mean, random or nn", o.poseBaseline);
   }
-  const double modelFps = double(fpsNum) / fpsDen;
-  std::vector<PhoneSegment> phones;
-  const NpyArray features = featuresOfType(featureType, o.audio, fpsNum, fpsDen, o.threads, &phones);
+  modelFps_ = double(fpsNum) / fpsDen;
+  const NpyArray features = featuresOfType(featureType, o.audio, fpsNum, fpsDen, o.threads, &phones_);
   auto sameRate = [&](int num, int den, const std::string& what) {
     if (int64_t(num) * fpsDen != int64_t(fpsNum) * den) {
-      fail("{}: made for {:.3f} fps, {} for {:.3f}", what, double(num) / den, rateOf, modelFps);
+      fail("{}: made for {:.3f} fps, {} for {:.3f}", what, double(num) / den, rateOf, modelFps_);
     }
   };
-  std::vector<HeadPose> poses;
+  std::vector<HeadPose>& poses = heardPoses_;
   if (data) {
     sameRate(data->fpsNum, data->fpsDen, "--data " + o.dataset);
     const DatasetSpeaker* s = data->speaker(o.speaker);
@@ -103,22 +80,54 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
     poses = o.poseBaseline == "mean" ? std::vector<HeadPose>(features.rows(), speaker->poses.denormalize({0, 0, 0, 0, 0, 0}))
                                      : pose->generate(features, o.speaker, nullptr, o.seed, o.postfilter);
   }
+  // With a face model, the coefficients of PGFace's own model.
+  if (face_) heardCoefficients_ = face_->generate(features, poses, o.speaker);
+}
+
+void LearnedMotion::fitTo(const MorphableModel& model) {
+  const LearnedMotionOptions& o = options_;
+  std::unique_ptr<ExpressionRetarget> retarget;
+  std::vector<std::string> predictedNames = model.expressionNames;  // of the modes the coefficients are of
+  if (face_) {
+    const FaceModelInfo& fi = face_->info();
+    if (fi.config.identityDims != model.identityCount() || fi.config.expressionDims != model.expressionCount()) {
+      // Another head than PGFace's (an ICT-FaceKit head, a glTF avatar):
+      // its expression modes are driven through the names they share with
+      // the modes PGFace predicts (ARKit's), its identity is its own.
+      auto cannot = [&](const std::string& why) {
+        fail("--face-model {}: drives a model of {} identity + {} expression modes, the head {} has {} + {}{} (give "
+             "--face-model loudness, or a PGFace trained on a dataset of this head: dataset synth --model, train pgface)",
+             o.faceModel, fi.config.identityDims, fi.config.expressionDims, model.name, model.identityCount(),
+             model.expressionCount(), why);
+      };
+      MorphableModel trainedOn;
+      try {
+        trainedOn = loadModelNamed(fi.morphableModel);
+      } catch (const Error&) {
+        cannot(fmt::format(", and its own model {} is not here to match names with", fi.morphableModel));
+      }
+      if (trainedOn.identityCount() != fi.config.identityDims || trainedOn.expressionCount() != fi.config.expressionDims) {
+        cannot(fmt::format(", and its own model {} is another now", fi.morphableModel));
+      }
+      retarget = std::make_unique<ExpressionRetarget>(trainedOn.expressionNames, model.expressionNames);
+      if (retarget->driven() == 0) cannot(", and none of the head's modes has a name of PGFace's (ARKit's: jawOpen, mouthClose, ...)");
+      predictedNames = trainedOn.expressionNames;
+    }
+  }
   // No face model: the model's neutral face (identity and expression 0).
   // With a retarget, the coefficients are of PGFace's own model (ni, ne).
   const size_t headIdentity = size_t(model.identityCount()), headExpression = size_t(model.expressionCount());
-  const size_t ni = face ? size_t(face->info().config.identityDims) : headIdentity;
-  const size_t ne = face ? size_t(face->info().config.expressionDims) : headExpression, k = ni + ne;
-  NpyArray coefficients;
-  if (face) {
-    coefficients = face->generate(features, poses, o.speaker);
-  } else {
-    coefficients.shape = {poses.size(), k};
-    coefficients.data.assign(poses.size() * k, 0.0f);
+  const size_t ni = face_ ? size_t(face_->info().config.identityDims) : headIdentity;
+  const size_t ne = face_ ? size_t(face_->info().config.expressionDims) : headExpression, k = ni + ne;
+  NpyArray coefficients = heardCoefficients_;
+  if (!face_) {
+    coefficients.shape = {heardPoses_.size(), k};
+    coefficients.data.assign(heardPoses_.size() * k, 0.0f);
   }
 
   // To the video's rate.
-  const NpyArray p = resampleFeatures(posesToNpy(poses), modelFps, o.fps);
-  const NpyArray c = resampleFeatures(coefficients, modelFps, o.fps);
+  const NpyArray p = resampleFeatures(posesToNpy(heardPoses_), modelFps_, o.fps);
+  const NpyArray c = resampleFeatures(coefficients, modelFps_, o.fps);
   poses_ = posesFromNpy(p);
   identity_ = Eigen::VectorXf::Zero(Eigen::Index(headIdentity));
   for (size_t i = 0; i < c.rows() && !retarget; ++i) {
@@ -130,8 +139,8 @@ LearnedMotion::LearnedMotion(const LearnedMotionOptions& o, const MorphableModel
   }
   // On the video's frames, after the resampling that would smear a closure
   // one frame long; on PGFace's own modes, whose names the closures know.
-  if (face && o.lipClosures && !phones.empty()) {
-    applyArticulation(phones, o.fps, expression_.rows(), predictedNames, expression_.data.data(), ne, 0);
+  if (face_ && o.lipClosures && !phones_.empty()) {
+    applyArticulation(phones_, o.fps, expression_.rows(), predictedNames, expression_.data.data(), ne, 0);
   }
   if (retarget) {
     NpyArray onHead;

@@ -9,9 +9,11 @@
 // they share (ARKit's; src/face/arkit_blendshapes.h).
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
+#include "src/audio/phone_recognizer.h"
 #include "src/core/npy.h"
 #include "src/motion/loudness_motion.h"
 
@@ -36,13 +38,29 @@ struct LearnedMotionOptions {
   bool postfilter = true;  // PoseGAN's calibrated motion postfilter (src/motion/pose_postfilter.h)
 };
 
+class FaceGenerator;
+
 class LearnedMotion {
  public:
-  explicit LearnedMotion(const LearnedMotionOptions& options, const MorphableModel& model);
+  LearnedMotion(const LearnedMotionOptions& options, const MorphableModel& model);
+  // In two steps, so that the audio is heard while the head is made: the
+  // speech features and the models' poses and coefficients (no head needed),
+  // then fitTo the head (its modes, the video's rate) before any frame().
+  explicit LearnedMotion(const LearnedMotionOptions& options);
+  void fitTo(const MorphableModel& model);
+  ~LearnedMotion();
   FrameMotion frame(int64_t i) const;  // any order
   size_t frames() const { return poses_.size(); }
 
  private:
+  LearnedMotionOptions options_;
+  std::unique_ptr<FaceGenerator> face_;
+  // What the models made of the audio, at their own rate.
+  double modelFps_ = 30;
+  std::vector<PhoneSegment> phones_;
+  std::vector<HeadPose> heardPoses_;
+  NpyArray heardCoefficients_;
+  // Fitted to the head, at the video's rate.
   std::vector<HeadPose> poses_;
   NpyArray expression_;  // [T, expression dims]
   Eigen::VectorXf identity_;

@@ -124,23 +124,51 @@ HeadVideo& SynthSession::head(const HeadVideoOptions& o) {
 
 SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   const Clock::time_point start = Clock::now();
-  // The speech (espeak-ng's, for --text) and the sound track the video will
-  // carry do not depend on the head: they are made on a thread of their own
-  // while the head is (the built-in head takes most of a second). A bad
-  // scene or model is still the error reported first; a bad audio file's
+  const FrameRate fps = parseFrameRate(o.encoding.fps);
+  LearnedMotionOptions learned;
+  learned.speaker = o.speaker;
+  learned.fps = fps.value();
+  learned.threads = o.threads;
+  learned.seed = o.seed.value_or(0);
+  learned.lipClosures = o.lipClosures;
+  learned.postfilter = o.postfilter;
+  const std::string& pm = o.poseModel;
+  if (pm == "mean" || pm == "random" || pm == "nn") learned.poseBaseline = pm;
+  if (!o.data.empty() && pm != "random" && pm != "nn") fail("--data: only for --pose-model random or nn");
+  learned.dataset = o.data;
+  learned.poseModel = pm == "posegan" || pm == "mean" ? shippedPoseModel(o.speaker, "--speaker", "--pose-model FILE")
+                      : pm == "cnn"                   ? shippedModel("cnn.pose", "--pose-model")
+                      : learned.poseBaseline.empty()  ? pm
+                                                      : "";
+  const bool loudness = o.faceModel == "loudness";
+  // The jaw that follows the loudness needs no face model: any head can use it.
+  learned.faceModel = loudness ? "" : o.faceModel == "pgface" ? shippedModel("pgface.face", "--face-model") : o.faceModel;
+
+  // The speech (espeak-ng's, for --text), the sound track the video will
+  // carry and what the models hear in it do not depend on the head: they are
+  // made on a thread of their own while the head is (the built-in head takes
+  // half a second; the recognizer runs on one core). A bad scene or model is
+  // still the error reported first; a bad audio file's or motion model's
   // comes out at get() below.
   struct Sound {
     std::unique_ptr<TemporarySpeechFile> speech;
     std::string path;
     std::unique_ptr<TemporarySoundTrack> track;
-    double seconds = 0;
+    std::unique_ptr<LearnedMotion> motion;  // not yet fitted to the head
+    double seconds = 0, motionSeconds = 0;
   };
-  std::future<Sound> soundJob = std::async(std::launch::async, [&o] {
+  std::future<Sound> soundJob = std::async(std::launch::async, [&o, &learned] {
     Sound sound;
     sound.path = audioOrSpeech(o.audio, o.text, sound.speech);
-    const Clock::time_point t = Clock::now();
+    Clock::time_point t = Clock::now();
     sound.track = std::make_unique<TemporarySoundTrack>(sound.path, o.encoding);
     sound.seconds = since(t);
+    // The models listen to the sound the video will carry (see TemporarySoundTrack).
+    LearnedMotionOptions heard = learned;
+    heard.audio = sound.track->path();
+    t = Clock::now();
+    sound.motion = std::make_unique<LearnedMotion>(heard);
+    sound.motionSeconds = since(t);
     return sound;
   });
   HeadVideoOptions video = o.video;
@@ -163,39 +191,17 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
     refine = std::make_unique<Vid2VidGenerator>(o.vid2vid, o.threads);  // the same bytes for any threads
     refine->check(width, height);
   }
-  const FrameRate fps = parseFrameRate(o.encoding.fps);
 
   SynthResult result;
-  // The models listen to the sound the video will carry (see TemporarySoundTrack).
-  const Sound sound = soundJob.get();
+  Sound sound = soundJob.get();
   const std::string& audioPath = sound.path;
-  const TemporarySoundTrack& soundTrack = *sound.track;
   result.soundTrack = sound.seconds;  // its own time, beside the head's making
-
-  LearnedMotionOptions learned;
-  learned.audio = soundTrack.path();
-  learned.speaker = o.speaker;
-  learned.fps = fps.value();
-  learned.threads = o.threads;
-  learned.seed = o.seed.value_or(0);
-  learned.lipClosures = o.lipClosures;
-  learned.postfilter = o.postfilter;
-  const std::string& pm = o.poseModel;
-  if (pm == "mean" || pm == "random" || pm == "nn") learned.poseBaseline = pm;
-  if (!o.data.empty() && pm != "random" && pm != "nn") fail("--data: only for --pose-model random or nn");
-  learned.dataset = o.data;
-  learned.poseModel = pm == "posegan" || pm == "mean" ? shippedPoseModel(o.speaker, "--speaker", "--pose-model FILE")
-                      : pm == "cnn"                   ? shippedModel("cnn.pose", "--pose-model")
-                      : learned.poseBaseline.empty()  ? pm
-                                                      : "";
-  const bool loudness = o.faceModel == "loudness";
-  // The jaw that follows the loudness needs no face model: any head can use it.
-  learned.faceModel = loudness ? "" : o.faceModel == "pgface" ? shippedModel("pgface.face", "--face-model") : o.faceModel;
   result.poseSource = learned.poseModel.empty() || pm == "mean" ? pm : learned.poseModel;
   result.faceSource = loudness ? "loudness-driven jaw" : learned.faceModel;
   Clock::time_point stage = Clock::now();
-  const LearnedMotion motion(learned, head.model());
-  result.motion = since(stage);
+  LearnedMotion& motion = *sound.motion;
+  motion.fitTo(head.model());
+  result.motion = sound.motionSeconds + since(stage);
   std::unique_ptr<LoudnessMotion> jaw;
   if (loudness) jaw = std::make_unique<LoudnessMotion>(audioPath, head.model(), head.restPose(), fps.value(), head.scene().render.seed);
 
