@@ -3,7 +3,9 @@
 # head from the front, three-quarter (35 degrees), profile (90) and from 20
 # degrees above, neutral and speaking, with the default scene's camera and
 # lights (camera.orbit_deg moves the camera and its lights round the person);
-# and, given an ICT-FaceKit folder, its generic neutral face the same way.
+# and, given an ICT-FaceKit folder, its generic neutral face the same way;
+# detection.md (is the face found from each side) and proportions.md (the
+# frontal face's proportions in interocular distances: `eval head`).
 #
 #   sh scripts/make-look-development.sh                    # built-in head only
 #   ICT=../shared/facemodels/ict-facekit sh scripts/make-look-development.sh
@@ -91,3 +93,11 @@ for head in $heads; do
     "$work/detect/frames-sweep-$head.csv" >> "$OUT/detection.md"
 done
 echo "wrote $OUT/detection.md"
+# The proportions a landmark tracker sees on the frontal neutral face (issue
+# 17's measure: `eval head`), beside the ICT face's when it is given, and
+# their spread over 100 random identities of the built-in head.
+reference=
+[ -n "$ICT" ] && reference="--reference $work/ict.ptm"
+# shellcheck disable=SC2086
+"$POSETALK" -q eval head $reference --identities 100 > "$OUT/proportions.md"
+echo "wrote $OUT/proportions.md"

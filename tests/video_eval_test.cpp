@@ -13,6 +13,7 @@
 #include "src/pipeline/head_video.h"
 #include "src/audio/audio_decoder.h"
 #include "src/core/error.h"
+#include "src/eval/face_proportions.h"
 #include "src/eval/video_eval.h"
 #include "src/face/head_pose.h"
 #include "src/video/av_sync.h"
@@ -198,6 +199,46 @@ TEST(VideoEval, TemplateMatchesTheBuiltinHead) {
     EXPECT_LT((X - expected[size_t(j)]).norm(), 1.0f) << "landmark " << kPoseLandmarkFirst + j << " at " << X.transpose();
   }
   if (std::getenv("POSETALK_PRINT_TEMPLATE")) std::printf("%s", table.c_str());
+}
+
+// --- A head's proportions (eval head) -----------------------------------------
+
+// The built-in head's frontal landmarks: its proportions are a face's, and
+// the aligned distance ignores where the face is, how big and how turned in
+// the image, but not a change of shape (the jaw widened).
+TEST(FaceProportions, MeasuresShapeNotPlacement) {
+  HeadVideoOptions o;
+  o.overrides = {"camera.width=512", "camera.height=512"};
+  HeadVideo head(o);
+  const Eigen::VectorXf identity = Eigen::VectorXf::Zero(head.model().identityCount());
+  const Eigen::VectorXf expression = Eigen::VectorXf::Zero(head.model().expressionCount());
+  const PinholeCamera& camera = head.scene().render.camera;
+  const FaceLandmarker::Result face =
+      landmarker().findRgb(head.renderRgb8(0, head.restPose(), identity, expression), camera.width, camera.height);
+  ASSERT_TRUE(face.hasLandmarks);
+  const FaceProportions p = faceProportions(face.points);
+  EXPECT_GT(p.interocular, 40.0f);
+  for (float ratio : {p.width, p.height, p.mouth}) EXPECT_TRUE(ratio > 0.5f && ratio < 3.0f) << ratio;
+  EXPECT_GT(p.width, p.height);
+  EXPECT_GT(p.height, p.mouth);
+  // Turned by 20 degrees, halved and moved: the same shape.
+  FaceLandmarks moved;
+  const Eigen::Rotation2Df turn(0.35f);
+  for (size_t k = 0; k < 68; ++k) moved[k] = 0.5f * (turn * face.points[k]) + Eigen::Vector2f(30, -12);
+  const LandmarkDistance same = alignedLandmarkDistance(moved, face.points);
+  EXPECT_LT(same.all, 1e-4f);
+  const FaceProportions q = faceProportions(moved);
+  EXPECT_NEAR(q.width, p.width, 1e-4f);
+  EXPECT_NEAR(q.mouth, p.mouth, 1e-4f);
+  // The jaw's points pushed out by a tenth of the interocular distance.
+  FaceLandmarks wide = face.points;
+  const Eigen::Vector2f centre = 0.5f * (face.points[0] + face.points[16]);
+  for (size_t k = 0; k < 17; ++k) wide[k] += 0.1f * p.interocular * (wide[k] - centre).normalized();
+  const LandmarkDistance jaw = alignedLandmarkDistance(wide, face.points);
+  EXPECT_GT(jaw.jaw, 0.03f);
+  // The fit over all 68 points spreads some of it (the face is scaled up a little), the jaw keeps the most.
+  for (float other : {jaw.brows, jaw.nose, jaw.eyes, jaw.mouth}) EXPECT_GT(jaw.jaw, other);
+  EXPECT_GT(faceProportions(wide).width, p.width + 0.15f);
 }
 
 // --- Videos -----------------------------------------------------------------

@@ -1,6 +1,9 @@
 // posetalk eval: the paper's Tables 1 to 4 and the A/V offset on a
 // dataset's test split (src/eval/model_eval.h); eval vid2vid; eval video
-// (lip sync and head motion measured on any MP4, src/eval/video_eval.h).
+// (lip sync and head motion measured on any MP4, src/eval/video_eval.h);
+// eval head (a head's proportions from its landmarks, src/eval/face_proportions.h).
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -15,7 +18,9 @@
 #include "src/core/model_header.h"
 #include "src/data/dataset.h"
 #include "src/eval/model_eval.h"
+#include "src/eval/face_proportions.h"
 #include "src/eval/video_eval.h"
+#include "src/core/random.h"
 #include "src/audio/audio_decoder.h"
 #include "src/audio/phone_recognizer.h"
 #include "src/video/video_reader.h"
@@ -65,6 +70,95 @@ void addVid2VidEval(CLI::App& eval) {
       const std::vector<uint8_t> examples = vid2vidExamples(data, scores, w, h);
       writeRgb8((std::filesystem::path(o->out) / "examples.png").string(), examples.data(), w, h);
     }
+  });
+}
+
+void addHeadEval(CLI::App& eval) {
+  struct Options {
+    HeadVideoOptions scene;
+    std::string reference;
+    int identities = 100;
+  };
+  auto o = std::make_shared<Options>();
+  CLI::App* cmd = eval.add_subcommand(
+      "head",
+      "A head's proportions as a landmark tracker sees them (dlib's HOG detector and 68 points on\n"
+      "the neutral face rendered from the front at the scene's rest pose): the face's width (the\n"
+      "jaw's ends, points 0-16), height (the top of the nose bridge to the chin, 27-8) and mouth\n"
+      "(its corners, 48-54) in interocular distances (between the eyes' centres). With --reference,\n"
+      "the mean distance of its landmarks from the reference head's after the similarity alignment\n"
+      "that best maps one onto the other, in the reference's interocular distances: all 68, and\n"
+      "jaw, brows, nose, eyes, mouth. And the spread of the proportions over --identities random\n"
+      "identities (each identity mode N(0,1), drawn from --seed). Prints Markdown.");
+  addSceneOptions(*cmd, o->scene);
+  cmd->add_option("--reference", o->reference, "A head to compare with (a .ptm, e.g. model import --ict's), rendered alike");
+  cmd->add_option("--identities", o->identities, "Random identities to measure (0: none)")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  cmd->callback([o] {
+    const FaceLandmarker landmarker;  // a missing dlib model fails before any rendering
+    HeadVideo head(withGlobalOptions(o->scene));
+    std::unique_ptr<HeadVideo> reference;
+    if (!o->reference.empty()) {
+      HeadVideoOptions r = withGlobalOptions(o->scene);
+      r.model = o->reference;
+      reference = std::make_unique<HeadVideo>(r);
+    }
+    auto look = [&](HeadVideo& h, const Eigen::VectorXf& identity) {
+      const Eigen::VectorXf neutral = Eigen::VectorXf::Zero(h.model().expressionCount());
+      const uint8_t* rgb = h.renderRgb8(0, h.restPose(), identity, neutral);
+      const PinholeCamera& c = h.scene().render.camera;
+      return landmarker.findRgb(rgb, c.width, c.height);
+    };
+    auto mean = [](HeadVideo& h) { return Eigen::VectorXf::Zero(h.model().identityCount()).eval(); };
+    const FaceLandmarker::Result refFace = reference ? look(*reference, mean(*reference)) : FaceLandmarker::Result{};
+    if (reference && !refFace.hasLandmarks) fail("--reference {}: no face found in its frontal rendering", o->reference);
+    auto row = [&](const std::string& name, const FaceLandmarker::Result& f, bool compare) {
+      if (!f.hasLandmarks) return fmt::format("| {} | no | | | | |\n", name);
+      const FaceProportions p = faceProportions(f.points);
+      std::string r = fmt::format("| {} | yes | {:.3f} | {:.3f} | {:.3f} |", name, p.width, p.height, p.mouth);
+      if (compare) {
+        const LandmarkDistance d = alignedLandmarkDistance(f.points, refFace.points);
+        r += fmt::format(" {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} |", d.all, d.jaw, d.brows, d.nose, d.eyes, d.mouth);
+      } else if (reference) {
+        r += " | | | | | |";
+      }
+      return r + "\n";
+    };
+    std::string md = "| head, neutral, frontal | face found | width | height | mouth |";
+    md += reference ? " distance to the reference: all | jaw | brows | nose | eyes | mouth |\n" : "\n";
+    md += reference ? "|---|---|---|---|---|---|---|---|---|---|---|\n" : "|---|---|---|---|---|\n";
+    md += row(head.model().name + ", mean identity", look(head, mean(head)), bool(reference));
+    if (reference) md += row("reference " + reference->model().name, refFace, false);
+    if (o->identities > 0 && head.model().identityCount() > 0) {
+      const GlobalOptions& g = globalOptions();
+      Random random(g.seedGiven ? g.seed : 0, "eval head identities");
+      std::vector<std::array<float, 4>> seen;  // width, height, mouth, distance
+      for (int i = 0; i < o->identities; ++i) {
+        Eigen::VectorXf identity(head.model().identityCount());
+        for (Eigen::Index k = 0; k < identity.size(); ++k) identity[k] = float(random.normal());
+        const FaceLandmarker::Result f = look(head, identity);
+        if (!f.hasLandmarks) continue;
+        const FaceProportions p = faceProportions(f.points);
+        seen.push_back({p.width, p.height, p.mouth, reference ? alignedLandmarkDistance(f.points, refFace.points).all : 0});
+      }
+      md += fmt::format("\n{} random identities of {} (N(0,1) in each of its {} identity modes): the face found in {}\n\n",
+                        o->identities, head.model().name, head.model().identityCount(), seen.size());
+      md += reference ? "| | width | height | mouth | distance to the reference |\n|---|---|---|---|---|\n"
+                      : "| | width | height | mouth |\n|---|---|---|---|\n";
+      const int columns = reference ? 4 : 3;
+      std::string mid = "| mean +- std |", range = "| min .. max |";
+      for (int c = 0; c < columns && !seen.empty(); ++c) {
+        double sum = 0, sq = 0;
+        float lo = seen[0][size_t(c)], hi = lo;
+        for (const auto& v : seen) sum += v[size_t(c)], sq += double(v[size_t(c)]) * v[size_t(c)], lo = std::min(lo, v[size_t(c)]), hi = std::max(hi, v[size_t(c)]);
+        const double m = sum / double(seen.size()), sd = std::sqrt(std::max(0.0, sq / double(seen.size()) - m * m));
+        mid += fmt::format(" {:.3f} +- {:.3f} |", m, sd);
+        range += fmt::format(" {:.3f} .. {:.3f} |", lo, hi);
+      }
+      if (!seen.empty()) md += mid + "\n" + range + "\n";
+    }
+    std::printf("%s", md.c_str());
   });
 }
 
@@ -172,8 +266,9 @@ void addEvalCommand(CLI::App& app) {
   cmd->add_flag("!--no-table1", o->coupling, "Skip Table 1");
   addVid2VidEval(*cmd);
   addVideoEval(*cmd);
+  addHeadEval(*cmd);
   cmd->callback([cmd, o, out] {
-    if (cmd->got_subcommand("vid2vid") || cmd->got_subcommand("video")) return;
+    if (cmd->got_subcommand("vid2vid") || cmd->got_subcommand("video") || cmd->got_subcommand("head")) return;
     if (o->dataset.empty()) fail("eval: --data is required");
     o->seed = globalOptions().seed;
     const DatasetInfo data = readDataset(o->dataset);

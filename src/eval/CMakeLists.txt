@@ -17,6 +17,6 @@ target_link_libraries(posetalk_figures PUBLIC posetalk_core PRIVATE PkgConfig::C
 # HOG face detector and 68-point shape predictor; PocketSphinx's phones for
 # the lip closure). No torch: it reads only the video.
 find_package(dlib REQUIRED)
-add_library(posetalk_video_eval video_eval.cpp)
+add_library(posetalk_video_eval video_eval.cpp face_proportions.cpp)
 target_link_libraries(posetalk_video_eval PUBLIC posetalk_audio posetalk_core Eigen3::Eigen
                       PRIVATE dlib::dlib posetalk_video posetalk_face posetalk_warnings)
