@@ -226,18 +226,26 @@ TEST(Renderer, SameBytesForAnyThreadCount) {
   EXPECT_TRUE(first.rgb == zero.rgb) << "every frame takes frame 0's sample pattern";
 }
 
-// Adaptive anti-aliasing: the pixels it refines are the uniform render's,
-// bit for bit; the others keep their one sample; it needs far fewer rays for
-// an image about as close to a converged one, and is the same bytes for any
-// thread count.
-TEST(Renderer, AdaptiveSamplingRefinesTheEdgesOnly) {
-  std::vector<float> pos;
+// 96x96, a soft-shadowed key light and a dark background: the scene of the
+// adaptive-sampling tests (a sphere in it has a silhouette, a shadow edge and
+// smooth shading).
+RenderSettings softKeyLightSettings() {
   RenderSettings s = smallSettings(96);
   DirectionalLight key;
   key.direction = Eigen::Vector3f(0.4f, 0.5f, 1).normalized();
   key.angularRadiusDegrees = 3;
   s.lights = {key};
   s.background = Eigen::Vector3f(0.05f, 0.06f, 0.08f);
+  return s;
+}
+
+// Adaptive anti-aliasing: the pixels it refines are the uniform render's,
+// bit for bit; the others keep their one sample; it needs far fewer rays for
+// an image about as close to a converged one, and is the same bytes for any
+// thread count.
+TEST(Renderer, AdaptiveSamplingRefinesTheEdgesOnly) {
+  std::vector<float> pos;
+  RenderSettings s = softKeyLightSettings();
   HeadPose p = at(700);
   p.yaw = 0.3f;
   auto render = [&](int spp, float contrast, int threads, uint64_t* rays = nullptr) {
@@ -289,12 +297,7 @@ TEST(Renderer, AdaptiveSamplingRefinesTheEdgesOnly) {
 // count, and the picture does not change when AOVs are asked for.
 TEST(Renderer, TheFirstPassFillsBetweenACheckerboard) {
   std::vector<float> pos;
-  RenderSettings s = smallSettings(96);
-  DirectionalLight key;
-  key.direction = Eigen::Vector3f(0.4f, 0.5f, 1).normalized();
-  key.angularRadiusDegrees = 3;
-  s.lights = {key};
-  s.background = Eigen::Vector3f(0.05f, 0.06f, 0.08f);
+  RenderSettings s = softKeyLightSettings();
   s.samplesPerPixel = 9;
   HeadPose p = at(700);
   p.yaw = 0.3f;

@@ -153,13 +153,21 @@ TEST(VideoEval, BilabialClosureLooksAtThePhonesFrames) {
 
 // --- The 3D landmarks of the built-in head ------------------------------------
 
+// The built-in head in the default scene at 512x512, made once.
+HeadVideo& builtinHead512() {
+  static HeadVideo head([] {
+    HeadVideoOptions o;
+    o.overrides = {"camera.width=512", "camera.height=512"};
+    return o;
+  }());
+  return head;
+}
+
 // Renders the built-in head as the table in video_eval.cpp says it was made
 // (seven views), finds the landmarks in each and triangulates them; the
 // table must match (POSETALK_PRINT_TEMPLATE=1 prints a new one).
 TEST(VideoEval, TemplateMatchesTheBuiltinHead) {
-  HeadVideoOptions o;
-  o.overrides = {"camera.width=512", "camera.height=512"};
-  HeadVideo head(o);
+  HeadVideo& head = builtinHead512();
   const Eigen::VectorXf identity = Eigen::VectorXf::Zero(head.model().identityCount());
   const Eigen::VectorXf expression = Eigen::VectorXf::Zero(head.model().expressionCount());
   const PinholeCamera& camera = head.scene().render.camera;
@@ -207,9 +215,7 @@ TEST(VideoEval, TemplateMatchesTheBuiltinHead) {
 // the aligned distance ignores where the face is, how big and how turned in
 // the image, but not a change of shape (the jaw widened).
 TEST(FaceProportions, MeasuresShapeNotPlacement) {
-  HeadVideoOptions o;
-  o.overrides = {"camera.width=512", "camera.height=512"};
-  HeadVideo head(o);
+  HeadVideo& head = builtinHead512();
   const Eigen::VectorXf identity = Eigen::VectorXf::Zero(head.model().identityCount());
   const Eigen::VectorXf expression = Eigen::VectorXf::Zero(head.model().expressionCount());
   const PinholeCamera& camera = head.scene().render.camera;
