@@ -2,6 +2,7 @@
 
 #include <sys/resource.h>
 
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <exception>
@@ -157,12 +158,17 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
     std::unique_ptr<LearnedMotion> motion;  // not yet fitted to the head
     double seconds = 0, motionSeconds = 0;
   };
-  std::future<Sound> soundJob = std::async(std::launch::async, [&o, &learned] {
+  // If the head fails first, the job is abandoned: the future's destructor
+  // waits for it, and the models' hearing (seconds for a long recording) is
+  // not worth waiting for.
+  std::atomic<bool> abandoned{false};
+  std::future<Sound> soundJob = std::async(std::launch::async, [&o, &learned, &abandoned] {
     Sound sound;
     sound.path = audioOrSpeech(o.audio, o.text, sound.speech);
     Clock::time_point t = Clock::now();
     sound.track = std::make_unique<TemporarySoundTrack>(sound.path, o.encoding);
     sound.seconds = since(t);
+    if (abandoned) return sound;
     // The models listen to the sound the video will carry (see TemporarySoundTrack).
     LearnedMotionOptions heard = learned;
     heard.audio = sound.track->path();
@@ -171,6 +177,10 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
     sound.motionSeconds = since(t);
     return sound;
   });
+  struct Abandon {
+    std::atomic<bool>& flag;
+    ~Abandon() { flag = true; }  // before the future's destructor waits
+  } abandonOnError{abandoned};
   HeadVideoOptions video = o.video;
   video.threads = o.threads;
   video.seed = o.seed;
