@@ -245,6 +245,17 @@ TEST(FaceProportions, MeasuresShapeNotPlacement) {
   // The fit over all 68 points spreads some of it (the face is scaled up a little), the jaw keeps the most.
   for (float other : {jaw.brows, jaw.nose, jaw.eyes, jaw.mouth}) EXPECT_GT(jaw.jaw, other);
   EXPECT_GT(faceProportions(wide).width, p.width + 0.15f);
+  // eval head's table: a head not found, the reference, and identities of which one was found.
+  HeadLandmarks found;
+  found.name = "a", found.referenceName = "b";
+  found.reference = face.points;
+  found.identitiesDrawn = 2, found.identityModes = 5;
+  found.identities = {moved};
+  const std::string md = headProportionsMarkdown(found);
+  EXPECT_NE(md.find("| a, mean identity | no |"), std::string::npos) << md;
+  EXPECT_NE(md.find(fmt::format("| reference b | yes | {:.3f} |", p.width)), std::string::npos) << md;
+  EXPECT_NE(md.find("2 random identities of a (N(0,1) in each of its 5 identity modes): the face found in 1"), std::string::npos) << md;
+  EXPECT_NE(md.find(fmt::format("| mean +- std | {:.3f} +- 0.000 |", q.width)), std::string::npos) << md;
 }
 
 // --- Videos -----------------------------------------------------------------

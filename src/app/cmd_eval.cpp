@@ -104,61 +104,33 @@ void addHeadEval(CLI::App& eval) {
       r.model = o->reference;
       reference = std::make_unique<HeadVideo>(r);
     }
-    auto look = [&](HeadVideo& h, const Eigen::VectorXf& identity) {
+    // The neutral face (no expression) with this identity, from the front at the rest pose.
+    auto look = [&](HeadVideo& h, const Eigen::VectorXf& identity) -> std::optional<FaceLandmarks> {
       const Eigen::VectorXf neutral = Eigen::VectorXf::Zero(h.model().expressionCount());
-      const uint8_t* rgb = h.renderRgb8(0, h.restPose(), identity, neutral);
       const PinholeCamera& c = h.scene().render.camera;
-      return landmarker.findRgb(rgb, c.width, c.height);
+      const FaceLandmarker::Result f = landmarker.findRgb(h.renderRgb8(0, h.restPose(), identity, neutral), c.width, c.height);
+      if (!f.hasLandmarks) return std::nullopt;
+      return f.points;
     };
-    auto mean = [](HeadVideo& h) { return Eigen::VectorXf::Zero(h.model().identityCount()).eval(); };
-    const FaceLandmarker::Result refFace = reference ? look(*reference, mean(*reference)) : FaceLandmarker::Result{};
-    if (reference && !refFace.hasLandmarks) fail("--reference {}: no face found in its frontal rendering", o->reference);
-    auto row = [&](const std::string& name, const FaceLandmarker::Result& f, bool compare) {
-      if (!f.hasLandmarks) return fmt::format("| {} | no | | | | |\n", name);
-      const FaceProportions p = faceProportions(f.points);
-      std::string r = fmt::format("| {} | yes | {:.3f} | {:.3f} | {:.3f} |", name, p.width, p.height, p.mouth);
-      if (compare) {
-        const LandmarkDistance d = alignedLandmarkDistance(f.points, refFace.points);
-        r += fmt::format(" {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} |", d.all, d.jaw, d.brows, d.nose, d.eyes, d.mouth);
-      } else if (reference) {
-        r += " | | | | | |";
-      }
-      return r + "\n";
-    };
-    std::string md = "| head, neutral, frontal | face found | width | height | mouth |";
-    md += reference ? " distance to the reference: all | jaw | brows | nose | eyes | mouth |\n" : "\n";
-    md += reference ? "|---|---|---|---|---|---|---|---|---|---|---|\n" : "|---|---|---|---|---|\n";
-    md += row(head.model().name + ", mean identity", look(head, mean(head)), bool(reference));
-    if (reference) md += row("reference " + reference->model().name, refFace, false);
-    if (o->identities > 0 && head.model().identityCount() > 0) {
-      const GlobalOptions& g = globalOptions();
-      Random random(g.seedGiven ? g.seed : 0, "eval head identities");
-      std::vector<std::array<float, 4>> seen;  // width, height, mouth, distance
-      for (int i = 0; i < o->identities; ++i) {
-        Eigen::VectorXf identity(head.model().identityCount());
-        for (Eigen::Index k = 0; k < identity.size(); ++k) identity[k] = float(random.normal());
-        const FaceLandmarker::Result f = look(head, identity);
-        if (!f.hasLandmarks) continue;
-        const FaceProportions p = faceProportions(f.points);
-        seen.push_back({p.width, p.height, p.mouth, reference ? alignedLandmarkDistance(f.points, refFace.points).all : 0});
-      }
-      md += fmt::format("\n{} random identities of {} (N(0,1) in each of its {} identity modes): the face found in {}\n\n",
-                        o->identities, head.model().name, head.model().identityCount(), seen.size());
-      md += reference ? "| | width | height | mouth | distance to the reference |\n|---|---|---|---|---|\n"
-                      : "| | width | height | mouth |\n|---|---|---|---|\n";
-      const int columns = reference ? 4 : 3;
-      std::string mid = "| mean +- std |", range = "| min .. max |";
-      for (int c = 0; c < columns && !seen.empty(); ++c) {
-        double sum = 0, sq = 0;
-        float lo = seen[0][size_t(c)], hi = lo;
-        for (const auto& v : seen) sum += v[size_t(c)], sq += double(v[size_t(c)]) * v[size_t(c)], lo = std::min(lo, v[size_t(c)]), hi = std::max(hi, v[size_t(c)]);
-        const double m = sum / double(seen.size()), sd = std::sqrt(std::max(0.0, sq / double(seen.size()) - m * m));
-        mid += fmt::format(" {:.3f} +- {:.3f} |", m, sd);
-        range += fmt::format(" {:.3f} .. {:.3f} |", lo, hi);
-      }
-      if (!seen.empty()) md += mid + "\n" + range + "\n";
+    auto meanIdentity = [](const HeadVideo& h) { return Eigen::VectorXf::Zero(h.model().identityCount()).eval(); };
+    HeadLandmarks found;
+    found.name = head.model().name;
+    found.face = look(head, meanIdentity(head));
+    if (reference) {
+      found.referenceName = reference->model().name;
+      found.reference = look(*reference, meanIdentity(*reference));
+      if (!found.reference) fail("--reference {}: no face found in its frontal rendering", o->reference);
     }
-    std::printf("%s", md.c_str());
+    found.identityModes = head.model().identityCount();
+    if (found.identityModes > 0) found.identitiesDrawn = o->identities;
+    const GlobalOptions& g = globalOptions();
+    Random random(g.seedGiven ? g.seed : 0, "eval head identities");
+    for (int i = 0; i < found.identitiesDrawn; ++i) {
+      Eigen::VectorXf identity(found.identityModes);
+      for (Eigen::Index k = 0; k < identity.size(); ++k) identity[k] = float(random.normal());
+      if (const std::optional<FaceLandmarks> f = look(head, identity)) found.identities.push_back(*f);
+    }
+    std::printf("%s", headProportionsMarkdown(found).c_str());
   });
 }
 

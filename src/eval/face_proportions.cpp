@@ -1,6 +1,10 @@
 #include "src/eval/face_proportions.h"
 
+#include <algorithm>
+#include <cmath>
 #include <complex>
+
+#include <fmt/format.h>
 
 namespace posetalk {
 namespace {
@@ -30,21 +34,19 @@ LandmarkDistance alignedLandmarkDistance(const FaceLandmarks& face, const FaceLa
   // The least-squares similarity in closed form, points as complex numbers:
   // about the centroids, the scaled rotation z = sum conj(s) d / sum |s|^2.
   using C = std::complex<double>;
+  auto at = [](const FaceLandmarks& p, int k) { return C(p[size_t(k)].x(), p[size_t(k)].y()); };
   C cs = 0, cd = 0;
-  for (int k = 0; k < 68; ++k) cs += C(face[size_t(k)].x(), face[size_t(k)].y()), cd += C(reference[size_t(k)].x(), reference[size_t(k)].y());
+  for (int k = 0; k < 68; ++k) cs += at(face, k), cd += at(reference, k);
   cs /= 68.0, cd /= 68.0;
   C num = 0;
   double den = 0;
-  for (int k = 0; k < 68; ++k) {
-    const C a = C(face[size_t(k)].x(), face[size_t(k)].y()) - cs, b = C(reference[size_t(k)].x(), reference[size_t(k)].y()) - cd;
-    num += std::conj(a) * b, den += std::norm(a);
-  }
+  for (int k = 0; k < 68; ++k) num += std::conj(at(face, k) - cs) * (at(reference, k) - cd), den += std::norm(at(face, k) - cs);
   const C z = den > 0 ? num / den : C(0);
   const double unit = interocular(reference);
   float d[68];
   for (int k = 0; k < 68; ++k) {
-    const C moved = z * (C(face[size_t(k)].x(), face[size_t(k)].y()) - cs) + cd;
-    d[k] = unit > 0 ? float(std::abs(moved - C(reference[size_t(k)].x(), reference[size_t(k)].y())) / unit) : 0;
+    const C moved = z * (at(face, k) - cs) + cd;
+    d[k] = unit > 0 ? float(std::abs(moved - at(reference, k)) / unit) : 0;
   }
   auto mean = [&](int first, int end) {
     float s = 0;
@@ -55,6 +57,51 @@ LandmarkDistance alignedLandmarkDistance(const FaceLandmarks& face, const FaceLa
   r.all = mean(0, 68), r.jaw = mean(0, 17), r.brows = mean(17, 27), r.nose = mean(27, 36), r.eyes = mean(36, 48);
   r.mouth = mean(48, 68);
   return r;
+}
+
+std::string headProportionsMarkdown(const HeadLandmarks& found) {
+  const bool compare = found.reference.has_value();
+  std::string md = "| head, neutral, frontal | face found | width | height | mouth |";
+  md += compare ? " distance to the reference: all | jaw | brows | nose | eyes | mouth |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+                : "\n|---|---|---|---|---|\n";
+  auto row = [&](const std::string& name, const std::optional<FaceLandmarks>& f, bool distance) {
+    if (!f) return fmt::format("| {} | no | | | |{}\n", name, compare ? " | | | | | |" : "");
+    const FaceProportions p = faceProportions(*f);
+    std::string r = fmt::format("| {} | yes | {:.3f} | {:.3f} | {:.3f} |", name, p.width, p.height, p.mouth);
+    if (distance) {
+      const LandmarkDistance d = alignedLandmarkDistance(*f, *found.reference);
+      r += fmt::format(" {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} | {:.3f} |", d.all, d.jaw, d.brows, d.nose, d.eyes, d.mouth);
+    } else if (compare) {
+      r += " | | | | | |";
+    }
+    return r + "\n";
+  };
+  md += row(found.name + ", mean identity", found.face, compare);
+  if (compare) md += row("reference " + found.referenceName, found.reference, false);
+  if (found.identitiesDrawn == 0) return md;
+
+  md += fmt::format("\n{} random identities of {} (N(0,1) in each of its {} identity modes): the face found in {}\n\n",
+                    found.identitiesDrawn, found.name, found.identityModes, found.identities.size());
+  if (found.identities.empty()) return md;
+  // Per column (width, height, mouth, and the distance with a reference): mean, std, min, max.
+  std::vector<std::vector<float>> columns(compare ? 4 : 3);
+  for (const FaceLandmarks& f : found.identities) {
+    const FaceProportions p = faceProportions(f);
+    columns[0].push_back(p.width), columns[1].push_back(p.height), columns[2].push_back(p.mouth);
+    if (compare) columns[3].push_back(alignedLandmarkDistance(f, *found.reference).all);
+  }
+  std::string spread = "| mean +- std |", range = "| min .. max |";
+  for (const std::vector<float>& v : columns) {
+    double sum = 0, squares = 0;
+    for (float x : v) sum += x, squares += double(x) * x;
+    const double mean = sum / double(v.size()), sd = std::sqrt(std::max(0.0, squares / double(v.size()) - mean * mean));
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    spread += fmt::format(" {:.3f} +- {:.3f} |", mean, sd);
+    range += fmt::format(" {:.3f} .. {:.3f} |", *lo, *hi);
+  }
+  md += compare ? "| | width | height | mouth | distance to the reference |\n|---|---|---|---|---|\n"
+                : "| | width | height | mouth |\n|---|---|---|---|\n";
+  return md + spread + "\n" + range + "\n";
 }
 
 }  // namespace posetalk

@@ -6,6 +6,10 @@
 // (rotation, uniform scale, translation) that best maps one onto the other.
 #pragma once
 
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "src/eval/video_eval.h"
 
 namespace posetalk {
@@ -24,5 +28,17 @@ struct LandmarkDistance {
   float all = 0, jaw = 0, brows = 0, nose = 0, eyes = 0, mouth = 0;
 };
 LandmarkDistance alignedLandmarkDistance(const FaceLandmarks& face, const FaceLandmarks& reference);
+
+// What `eval head` found: a head's frontal neutral landmarks, a reference
+// head's (optional), and those of random identities of the head.
+struct HeadLandmarks {
+  std::string name, referenceName;                  // referenceName empty: no reference
+  std::optional<FaceLandmarks> face, reference;     // nullopt: no face found
+  int identitiesDrawn = 0, identityModes = 0;
+  std::vector<FaceLandmarks> identities;            // the ones a face was found in
+};
+// Its Markdown: the proportions (and distances to the reference) of the
+// head and the reference, and the identities' mean, std, min and max.
+std::string headProportionsMarkdown(const HeadLandmarks& found);
 
 }  // namespace posetalk
