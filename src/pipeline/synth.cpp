@@ -148,8 +148,9 @@ SynthResult synthesize(const SynthOptions& o, SynthSession* session) {
   // The speech (espeak-ng's, for --text), the sound track the video will
   // carry and what the models hear in it do not depend on the head: they are
   // made on a thread of their own while the head is (the built-in head takes
-  // half a second; the recognizer runs on one core). A bad scene or model is
-  // still the error reported first; a bad audio file's or motion model's
+  // half a second; the recognizer runs on one core). A usage error (--data,
+  // a --speaker without a shipped model) is reported above, before any work;
+  // then a bad scene or face model; a bad audio file's or motion model's
   // comes out at get() below.
   struct Sound {
     std::unique_ptr<TemporarySpeechFile> speech;
