@@ -1,8 +1,9 @@
 // Renderer throughput on the built-in head deforming every frame (the jaw
 // opening and closing, as in speech), at 512x512 with the default scene's
 // shadowed key light: frames/s at 1 and 4 samples per pixel (uniform) and
-// with adaptive anti-aliasing (its first pass tracing every pixel, and as
-// the default scene has it, a checkerboard filled between), each with its
+// with adaptive anti-aliasing (its first pass tracing every pixel, a
+// checkerboard filled between, and as the default scene has it, a quarter
+// of the pixels filled between in two levels), each with its
 // PSNR against a 256-sample
 // render of the same frames, and the
 // renderer's rays/s beside Embree's raw rtcIntersect1 throughput on the same
@@ -15,7 +16,10 @@
 // image must not change it. Hashing is left out of the times (it is 1 ms a
 // frame on one thread, a tenth of a frame at one sample).
 //
-//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]] [--no-psnr]
+// --shoulders adds the default scene's static torso, which synth renders
+// too (bench_render's figures are of the head alone without it).
+//
+//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]] [--no-psnr] [--shoulders]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -42,11 +46,12 @@ int main(int argc, char** argv) {
   int frames = 60, size = 512, threads = 0;
   std::vector<double> contrasts;  // more adaptive settings at --spp (4)
   int extraSpp = 4;
-  bool quality = true;  // --no-psnr: skip the 256-sample reference (quick timing runs)
+  bool quality = true;     // --no-psnr: skip the 256-sample reference (quick timing runs)
+  bool shoulders = false;  // --shoulders: the default scene's static torso too, as synth renders it
   for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--no-psnr") {
-      quality = false;
+    if (a == "--no-psnr" || a == "--shoulders") {
+      (a == "--no-psnr" ? quality : shoulders) = a == "--shoulders";
       --i;
       continue;
     }
@@ -127,15 +132,19 @@ int main(int argc, char** argv) {
     }
     return v;
   };
-  auto sceneWith = [&](int spp, double contrast, double interpolate = 0) {
+  auto sceneWith = [&](int spp, double contrast, double interpolate, int levels) {
     Scene scene = loadScene("", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size),
                                  "samples=" + std::to_string(spp), "adaptive_contrast=" + std::to_string(contrast),
-                                 "interpolate_contrast=" + std::to_string(interpolate)});
+                                 "interpolate_contrast=" + std::to_string(interpolate),
+                                 "interpolate_levels=" + std::to_string(levels)});
     scene.render.threads = threads;
     return scene;
   };
+  auto propsOf = [&](const Scene& scene) {
+    return shoulders && scene.shoulders ? std::vector<StaticMesh>{*scene.shoulders} : std::vector<StaticMesh>{};
+  };
   auto renderFrames = [&](const Scene& scene, const std::vector<int>& which) {
-    Renderer renderer(scene.render, renderMeshFor(model));
+    Renderer renderer(scene.render, renderMeshFor(model), propsOf(scene));
     std::vector<std::vector<float>> out;
     for (int f : which) {
       HeadPose pose;
@@ -148,7 +157,7 @@ int main(int argc, char** argv) {
     }
     return out;
   };
-  const auto reference = quality ? renderFrames(sceneWith(256, 0), qualityFrames) : std::vector<std::vector<float>>{};
+  const auto reference = quality ? renderFrames(sceneWith(256, 0, 0, 1), qualityFrames) : std::vector<std::vector<float>>{};
   auto psnr = [&](const std::vector<std::vector<float>>& images) {
     if (!quality) return std::nan("");
     double se = 0, n = 0;
@@ -162,17 +171,21 @@ int main(int argc, char** argv) {
     int spp;
     double contrast;     // adaptive_contrast; 0: uniform
     double interpolate;  // interpolate_contrast; 0: the first pass traces every pixel
+    int levels;          // interpolate_levels: 1, a checkerboard first; 2, a quarter
   };
-  // The default scene's: 9 spp, adaptive 0.3, the first pass filled between a checkerboard (0.1).
+  // The default scene's: 9 spp, adaptive 0.3, the first pass tracing a
+  // quarter of the pixels and filling between (0.1, 2 levels); before it,
+  // the first pass traced a checkerboard (1 level), or every pixel.
   const RenderSettings defaults = loadScene("", {}).render;
-  std::vector<Setting> settings = {{1, 0, 0}, {4, 0, 0},
-                                   {defaults.samplesPerPixel, defaults.adaptiveContrast, 0},
-                                   {defaults.samplesPerPixel, defaults.adaptiveContrast, defaults.interpolateContrast}};
-  for (double c : contrasts) settings.push_back({extraSpp, c, defaults.interpolateContrast});
+  const int spp = defaults.samplesPerPixel;
+  const double adaptive = defaults.adaptiveContrast, interpolate = defaults.interpolateContrast;
+  std::vector<Setting> settings = {{1, 0, 0, 1}, {4, 0, 0, 1}, {spp, adaptive, 0, 1}, {spp, adaptive, interpolate, 1},
+                                   {spp, adaptive, interpolate, defaults.interpolateLevels}};
+  for (double c : contrasts) settings.push_back({extraSpp, c, interpolate, defaults.interpolateLevels});
   double raw = 0, uniform4 = 0;
   for (const Setting& setting : settings) {
-    const Scene scene = sceneWith(setting.spp, setting.contrast, setting.interpolate);
-    Renderer renderer(scene.render, renderMeshFor(model));
+    const Scene scene = sceneWith(setting.spp, setting.contrast, setting.interpolate, setting.levels);
+    Renderer renderer(scene.render, renderMeshFor(model), propsOf(scene));
     HeadPose pose;
     pose.tz = scene.headDistance;
     Framebuffer fb;
@@ -202,8 +215,8 @@ int main(int argc, char** argv) {
     if (setting.spp == 4 && setting.contrast == 0) uniform4 = frames / total;
     const std::string name = setting.contrast <= 0      ? fmt::format("{} spp uniform", setting.spp)
                              : setting.interpolate <= 0 ? fmt::format("{} spp adaptive ({:.3g}), all", setting.spp, setting.contrast)
-                                                        : fmt::format("{} spp adaptive ({:.3g}, {:.3g})", setting.spp,
-                                                                      setting.contrast, setting.interpolate);
+                                                        : fmt::format("{} spp adaptive ({:.3g}, {:.3g}, {})", setting.spp,
+                                                                      setting.contrast, setting.interpolate, setting.levels);
     std::printf("  %-30s %6.1f frames/s (%.1f ms a frame, of which tracing+shading %.1f ms; CPU %.1f ms a frame), "
                 "%.1f Mrays/s, PSNR %.2f dB against 256 spp, bits %016llx%s\n",
                 name.c_str(), frames / total, 1000 * total / frames, 1000 * renderTime / frames, 1000 * cpu / frames,

@@ -335,16 +335,20 @@ struct Renderer::Impl {
   }
 
   // Which pixels of a one-sample image need all the samples: those on the
-  // silhouette (coverage differs from a neighbour's) and those whose 3x3
-  // neighbourhood spans more than adaptiveContrast in display-referred
-  // luminance (sqrt of linear, near sRGB's curve), where edges, texture
-  // detail and shadow boundaries alias. The mask depends on the whole
-  // first-pass image, so it is made between the passes, never per tile.
+  // silhouette (coverage differs from one of the four beside it) and those
+  // whose four neighbours and itself span more than adaptiveContrast in
+  // display-referred luminance (sqrt of linear, near sRGB's curve), where
+  // edges, texture detail and shadow boundaries alias. Four neighbours, not
+  // eight: the diagonal ones add a fifth more pixels to refine where an edge
+  // crosses few of them, and the threshold buys more where it matters
+  // (bench_render: 0.25 over four is closer to 256 samples than 0.3 over
+  // eight, for fewer rays). The mask depends on the whole first-pass image,
+  // so it is made between the passes, never per tile.
   //
-  // Only tiles next to an occupied one are looked at: every pixel of the
-  // others' 3x3 neighbourhood is the plain background (no coverage, one
-  // colour), so none of them can be refined -- unless a background image
-  // gives the background contrast of its own, when every tile is.
+  // Only tiles next to an occupied one are looked at: every neighbour of
+  // the others' pixels is the plain background (no coverage, one colour),
+  // so none of them can be refined -- unless a background image gives the
+  // background contrast of its own, when every tile is.
   std::vector<uint8_t> refine, nearGeometry;
   std::vector<float> display;
   void refineMask(const Framebuffer& fb) {
@@ -392,32 +396,22 @@ struct Renderer::Impl {
           for (int y = y0; y < y1; ++y) std::fill_n(&refine[size_t(y) * size_t(W) + size_t(x0)], x1 - x0, uint8_t(0));
           return;
         }
-        // Separable: the 3-wide minimum and maximum along each row of the
-        // tile and the rows above and below it, then down the columns. A
-        // neighbour's coverage differs from the pixel's exactly when the
-        // neighbourhood's coverage minimum and maximum differ.
-        constexpr int kSpan = kTile + 2;
-        float lo[kSpan][kTile], hi[kSpan][kTile], alo[kSpan][kTile], ahi[kSpan][kTile];
-        const int w = x1 - x0, rowsIn = (y1 - y0) + 2;
-        for (int r = 0; r < rowsIn; ++r) {
-          const size_t row = size_t(std::clamp(y0 - 1 + r, 0, H - 1)) * size_t(W);
-          for (int i = 0; i < w; ++i) {
-            const int x = x0 + i;
-            const size_t a = row + size_t(std::max(0, x - 1)), b = row + size_t(x), c = row + size_t(std::min(W - 1, x + 1));
-            lo[r][i] = std::min(std::min(display[a], display[b]), display[c]);
-            hi[r][i] = std::max(std::max(display[a], display[b]), display[c]);
-            alo[r][i] = std::min(std::min(fb.alpha[a], fb.alpha[b]), fb.alpha[c]);
-            ahi[r][i] = std::max(std::max(fb.alpha[a], fb.alpha[b]), fb.alpha[c]);
-          }
-        }
-        for (int r = 1; r + 1 < rowsIn; ++r) {
-          uint8_t* out = &refine[size_t(y0 + r - 1) * size_t(W) + size_t(x0)];
-          for (int i = 0; i < w; ++i) {
-            const float l = std::min(std::min(lo[r - 1][i], lo[r][i]), lo[r + 1][i]);
-            const float h = std::max(std::max(hi[r - 1][i], hi[r][i]), hi[r + 1][i]);
-            const float al = std::min(std::min(alo[r - 1][i], alo[r][i]), alo[r + 1][i]);
-            const float ah = std::max(std::max(ahi[r - 1][i], ahi[r][i]), ahi[r + 1][i]);
-            out[i] = al != ah || h - l > threshold;
+        for (int y = y0; y < y1; ++y) {
+          const size_t row = size_t(y) * size_t(W);
+          for (int x = x0; x < x1; ++x) {
+            const size_t p = row + size_t(x);
+            const float a = fb.alpha[p];
+            float lo = display[p], hi = lo;
+            bool edge = false;
+            auto beside = [&](size_t q) {
+              edge = edge || fb.alpha[q] != a;
+              lo = std::min(lo, display[q]), hi = std::max(hi, display[q]);
+            };
+            if (x > 0) beside(p - 1);
+            if (x + 1 < W) beside(p + 1);
+            if (y > 0) beside(p - size_t(W));
+            if (y + 1 < H) beside(p + size_t(W));
+            refine[p] = edge || hi - lo > threshold;
           }
         }
       });
@@ -437,6 +431,7 @@ struct Renderer::Impl {
   void checkerboard() {
     const int W = s.camera.width, H = s.camera.height;
     const int tilesX = (W + kTile - 1) / kTile;
+    const bool quarter = s.interpolateLevels >= 2;
     traceFirst.resize(size_t(W) * size_t(H));
     for (int y = 0; y < H; ++y) {
       uint8_t* row = &traceFirst[size_t(y) * size_t(W)];
@@ -446,12 +441,16 @@ struct Renderer::Impl {
           std::fill(row + x0, row + x1, uint8_t(1));  // background tiles: all of it, untraced
           continue;
         }
-        for (int x = x0; x < x1; ++x) row[x] = ((x + y) & 1) == 0;
+        for (int x = x0; x < x1; ++x) row[x] = quarter ? ((x | y) & 1) == 0 : ((x + y) & 1) == 0;
       }
     }
   }
-  void fillBetween(Framebuffer& fb, uint32_t aovs) {
+  // diagonal: fill the pixels at odd (x, y) from their four diagonal
+  // neighbours (the quarter grid's); else those at odd x + y from the four
+  // beside them.
+  void fillBetween(Framebuffer& fb, uint32_t aovs, bool diagonal) {
     const int W = s.camera.width, H = s.camera.height;
+    const int tilesX = (W + kTile - 1) / kTile;
     traceSecond.assign(size_t(W) * size_t(H), 0);
     const float threshold = s.interpolateContrast;
     auto mean = [](std::vector<float>& v, size_t p, const size_t (&q)[4], int channels) {
@@ -463,14 +462,20 @@ struct Renderer::Impl {
     arena->execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, H, 4), [&](const tbb::blocked_range<int>& r) {
         for (int y = r.begin(); y < r.end(); ++y) {
-          for (int x = 0; x < W; ++x) {
+          if (diagonal && (y & 1) == 0) continue;
+          // The pixels to fill: at odd x (diagonal), or where x + y is odd, of the tiles geometry reaches.
+          for (int x = diagonal ? 1 : 1 - (y & 1); x < W; x += 2) {
+            if (!occupied[size_t((y / kTile) * tilesX + x / kTile)]) {
+              x = (x / kTile + 1) * kTile + (x & 1) - 2;  // to the next tile, the same parity
+              continue;
+            }
             const size_t p = size_t(y) * size_t(W) + size_t(x);
-            if (traceFirst[p]) continue;
             if (x == 0 || y == 0 || x == W - 1 || y == H - 1) {  // fewer than four neighbours
               traceSecond[p] = 1;
               continue;
             }
-            const size_t q[4] = {p - 1, p + 1, p - size_t(W), p + size_t(W)};
+            const size_t q[4] = {diagonal ? p - size_t(W) - 1 : p - 1, diagonal ? p - size_t(W) + 1 : p + 1,
+                                 diagonal ? p + size_t(W) - 1 : p - size_t(W), diagonal ? p + size_t(W) + 1 : p + size_t(W)};
             const float a = fb.alpha[q[0]];
             bool agree = (a == 0 || a == 1) && a == fb.alpha[q[1]] && a == fb.alpha[q[2]] && a == fb.alpha[q[3]];
             for (int c = 0; c < 3 && agree; ++c) {
@@ -553,10 +558,11 @@ struct Renderer::Impl {
     auto& pix = t.pix;
     pix.clear();
     const int th = y1 - y0;
-    for (int by = 0; by < th; by += 4) {
-      for (int bx = 0; bx < w; bx += 4) {
-        for (int yy = by; yy < std::min(by + 4, th); ++yy) {
-          for (int xx = bx; xx < std::min(bx + 4, w); ++xx) {
+    const int block = only ? 8 : 4;
+    for (int by = 0; by < th; by += block) {
+      for (int bx = 0; bx < w; bx += block) {
+        for (int yy = by; yy < std::min(by + block, th); ++yy) {
+          for (int xx = bx; xx < std::min(bx + block, w); ++xx) {
             if (!only || only[size_t(y0 + yy) * size_t(cam.width) + size_t(x0 + xx)]) pix.push_back(yy * w + xx);
           }
         }
@@ -912,7 +918,11 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
     if (d.s.interpolateContrast > 0) {
       d.checkerboard();
       pass(1, d.traceFirst.data(), true);
-      d.fillBetween(out, aovs);
+      if (d.s.interpolateLevels >= 2) {
+        d.fillBetween(out, aovs, true);
+        pass(1, d.traceSecond.data(), true);
+      }
+      d.fillBetween(out, aovs, false);
       pass(1, d.traceSecond.data(), true);
     } else {
       pass(1, nullptr, true);

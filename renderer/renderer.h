@@ -68,6 +68,11 @@ struct RenderSettings {
   // display-referred span at most this), tracing it where they do not.
   // About a third fewer rays for a picture within 0.1 dB. 0: every pixel.
   float interpolateContrast = 0;
+  // 2: the first pass traces one pixel of each 2x2 square instead, fills
+  // the squares' centres from their four diagonal neighbours, then the
+  // checkerboard's other half as above (a quincunx hierarchy). A fifth
+  // fewer rays again, for 0.5 dB (bench_render).
+  int interpolateLevels = 1;
   Eigen::Vector3f background{0.0f, 0.0f, 0.0f};  // linear
   // An optional background image (linear RGB, rows top first), stretched to
   // the frame; where it is set it replaces the background colour.

@@ -27,8 +27,9 @@ const char* kDefaultScene = R"json({
     "frame_height_mm": 390     , "//2": "height of the view at the head; or fov_deg, or focal_px"
   },
   "samples": 9,                "//3": "samples per pixel (stratified 3x3) where the image has an edge",
-  "adaptive_contrast": 0.3,    "//3a": "edge: a 3x3 luminance span above this (display-referred) in a 1-sample pass, or the silhouette; 0: samples everywhere",
-  "interpolate_contrast": 0.1, "//3c": "that pass traces a checkerboard, and fills a pixel between from its 4 neighbours where no channel spans more than this; 0: traces every pixel",
+  "adaptive_contrast": 0.25,   "//3a": "edge: a luminance span above this (display-referred) over a pixel and its 4 neighbours in a 1-sample pass, or the silhouette; 0: samples everywhere",
+  "interpolate_contrast": 0.1, "//3c": "that pass traces some pixels and fills each other from its 4 neighbours where no channel spans more than this; 0: traces every pixel",
+  "interpolate_levels": 2,     "//3d": "1: it traces a checkerboard first; 2: one pixel in each 2x2, then the centres and edges between",
   "seed": 0,
   "animated_seed": true,       "//3b": "false: the same sample pattern every frame (no noise that moves)",
   "background": [0.06, 0.07, 0.09],
@@ -199,6 +200,7 @@ Scene loadScene(const std::string& path, const std::vector<std::string>& overrid
   if (top.has("samples")) r.samplesPerPixel = top.integer("samples", 1, 4096);  // per pixel
   if (top.has("adaptive_contrast")) r.adaptiveContrast = float(top.number("adaptive_contrast", 0, 1));
   if (top.has("interpolate_contrast")) r.interpolateContrast = float(top.number("interpolate_contrast", 0, 1));
+  if (top.has("interpolate_levels")) r.interpolateLevels = top.integer("interpolate_levels", 1, 2);
   if (top.has("seed")) r.seed = uint64_t(top.integer("seed", 0, 2147483647));
   if (top.has("animated_seed")) r.animatedSeed = top.boolean("animated_seed");
   // background: a linear RGB colour [r, g, b], or an image file (stretched to the frame).

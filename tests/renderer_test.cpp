@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 
+#include <fmt/format.h>
+
 #include "renderer/image_output.h"
 #include "src/core/error.h"
 #include "renderer/renderer.h"
@@ -290,20 +292,24 @@ TEST(Renderer, AdaptiveSamplingRefinesTheEdgesOnly) {
   EXPECT_LT(mse(adaptive), 2.0 * mse(uniform));
 }
 
-// The adaptive first pass filled between a checkerboard: away from the
-// silhouette (which is always refined), each pixel is the every-pixel
-// render's (traced) or the mean of its four neighbours (filled); far fewer
-// rays, about as close to a converged image, the same bytes for any thread
-// count, and the picture does not change when AOVs are asked for.
-TEST(Renderer, TheFirstPassFillsBetweenACheckerboard) {
+// The adaptive first pass filled between traced pixels, a checkerboard of
+// them (1 level) or a quarter (2 levels: the centres of their 2x2 squares
+// filled from the four diagonal neighbours, then the pixels between from
+// the four beside them): away from the silhouette (which is always
+// refined), each pixel is the every-pixel render's (traced) or the mean of
+// four neighbours (filled); far fewer rays, about as close to a converged
+// image, the same bytes for any thread count, and the picture does not
+// change when AOVs are asked for.
+TEST(Renderer, TheFirstPassFillsBetweenTracedPixels) {
   std::vector<float> pos;
   RenderSettings s = softKeyLightSettings();
   s.samplesPerPixel = 9;
   HeadPose p = at(700);
   p.yaw = 0.3f;
+  int levels = 1;
   auto render = [&](float adaptive, float interpolate, int threads, uint32_t aovs = kAovNone, uint64_t* rays = nullptr) {
     RenderSettings t = s;
-    t.adaptiveContrast = adaptive, t.interpolateContrast = interpolate, t.threads = threads;
+    t.adaptiveContrast = adaptive, t.interpolateContrast = interpolate, t.interpolateLevels = levels, t.threads = threads;
     Renderer r(t, sphereMesh(24, 48, pos, 100), {});
     r.setHead(pos.data(), poseToTransform(p));
     Framebuffer fb;
@@ -311,47 +317,6 @@ TEST(Renderer, TheFirstPassFillsBetweenACheckerboard) {
     if (rays) *rays = r.lastRayCount();
     return fb;
   };
-  const int w = 96;
-  {
-    // Contrast 1: only the silhouette is refined, so a pixel two or more
-    // pixels inside it keeps its first-pass value, as do its neighbours.
-    const Framebuffer all = render(1, 0, 2), filled = render(1, 0.1f, 2);
-    size_t inside = 0, means = 0;
-    for (int y = 2; y + 2 < w; ++y) {
-      for (int x = 2; x + 2 < w; ++x) {
-        bool interior = true;
-        for (int dy = -2; dy <= 2; ++dy) {
-          for (int dx = -2; dx <= 2; ++dx) interior = interior && all.alpha[size_t((y + dy) * w + x + dx)] == 1;
-        }
-        if (!interior) continue;
-        ++inside;
-        const size_t q = size_t(y * w + x);
-        bool traced = true, mean = true;
-        for (size_t c = 0; c < 3; ++c) {
-          auto at = [&](size_t n) { return filled.rgb[3 * n + c]; };
-          traced = traced && at(q) == all.rgb[3 * q + c];
-          mean = mean && at(q) == ((at(q - 1) + at(q + 1)) + (at(q - w) + at(q + w))) * 0.25f;
-        }
-        means += !traced && mean;
-        EXPECT_TRUE(traced || mean) << "pixel " << x << "," << y << " is neither traced nor filled";
-      }
-    }
-    EXPECT_GT(inside, 1000u);
-    EXPECT_GT(means, inside / 4) << "the smooth sphere is mostly filled";
-  }
-  uint64_t allRays = 0, filledRays = 0;
-  const Framebuffer all = render(0.3f, 0, 2, kAovNone, &allRays);
-  const Framebuffer filled = render(0.3f, 0.1f, 2, kAovNone, &filledRays);
-  EXPECT_LT(double(filledRays), 0.8 * double(allRays));
-  EXPECT_TRUE(filled.rgb == render(0.3f, 0.1f, 1).rgb) << "thread count changed the image";
-  const Framebuffer withAovs = render(0.3f, 0.1f, 2, kAovDepth | kAovNormal);
-  EXPECT_TRUE(filled.rgb == withAovs.rgb) << "asking for AOVs changed the picture";
-  for (size_t q = 0; q < filled.alpha.size(); ++q) {
-    if (filled.alpha[q] == 1 && (withAovs.depth[q] <= 0 || std::abs(Eigen::Map<const Eigen::Vector3f>(&withAovs.normal[3 * q]).norm() - 1) > 1e-4f)) {
-      ADD_FAILURE() << "pixel " << q % w << "," << q / w << ": covered, without a depth or a unit normal";
-      break;
-    }
-  }
   const Framebuffer reference = [&] {
     RenderSettings t = s;
     t.samplesPerPixel = 256, t.threads = 2;
@@ -366,7 +331,57 @@ TEST(Renderer, TheFirstPassFillsBetweenACheckerboard) {
     for (size_t i = 0; i < f.rgb.size(); ++i) e += double(f.rgb[i] - reference.rgb[i]) * (f.rgb[i] - reference.rgb[i]);
     return e / double(f.rgb.size());
   };
-  EXPECT_LT(mse(filled), 1.25 * mse(all)) << "filling costs more than a quarter more error (1 dB) against 256 samples";
+  const int w = 96;
+  uint64_t checkerboardRays = 0;
+  for (levels = 1; levels <= 2; ++levels) {
+    SCOPED_TRACE(fmt::format("interpolate_levels {}", levels));
+    {
+      // Contrast 1: only the silhouette is refined, so a pixel two or more
+      // pixels inside it keeps its first-pass value, as do its neighbours.
+      const Framebuffer all = render(1, 0, 2), filled = render(1, 0.1f, 2);
+      size_t inside = 0, means = 0;
+      for (int y = 2; y + 2 < w; ++y) {
+        for (int x = 2; x + 2 < w; ++x) {
+          bool interior = true;
+          for (int dy = -2; dy <= 2; ++dy) {
+            for (int dx = -2; dx <= 2; ++dx) interior = interior && all.alpha[size_t((y + dy) * w + x + dx)] == 1;
+          }
+          if (!interior) continue;
+          ++inside;
+          const size_t q = size_t(y * w + x);
+          const bool diagonal = levels == 2 && (x & y & 1);  // a 2x2 square's centre
+          const size_t n[4] = {diagonal ? q - w - 1 : q - 1, diagonal ? q - w + 1 : q + 1, diagonal ? q + w - 1 : q - w,
+                               diagonal ? q + w + 1 : q + w};
+          bool traced = true, mean = true;
+          for (size_t c = 0; c < 3; ++c) {
+            auto at = [&](size_t k) { return filled.rgb[3 * k + c]; };
+            traced = traced && at(q) == all.rgb[3 * q + c];
+            mean = mean && at(q) == ((at(n[0]) + at(n[1])) + (at(n[2]) + at(n[3]))) * 0.25f;
+          }
+          means += !traced && mean;
+          EXPECT_TRUE(traced || mean) << "pixel " << x << "," << y << " is neither traced nor filled";
+        }
+      }
+      EXPECT_GT(inside, 1000u);
+      EXPECT_GT(means, levels == 1 ? inside / 4 : inside / 2) << "the smooth sphere is mostly filled";
+    }
+    uint64_t allRays = 0, filledRays = 0;
+    const Framebuffer all = render(0.3f, 0, 2, kAovNone, &allRays);
+    const Framebuffer filled = render(0.3f, 0.1f, 2, kAovNone, &filledRays);
+    EXPECT_LT(double(filledRays), 0.8 * double(allRays));
+    if (levels == 1) checkerboardRays = filledRays;
+    else EXPECT_LT(double(filledRays), 0.9 * double(checkerboardRays)) << "a quarter traces fewer than a checkerboard";
+    EXPECT_TRUE(filled.rgb == render(0.3f, 0.1f, 1).rgb) << "thread count changed the image";
+    const Framebuffer withAovs = render(0.3f, 0.1f, 2, kAovDepth | kAovNormal);
+    EXPECT_TRUE(filled.rgb == withAovs.rgb) << "asking for AOVs changed the picture";
+    for (size_t q = 0; q < filled.alpha.size(); ++q) {
+      if (filled.alpha[q] == 1 && (withAovs.depth[q] <= 0 || std::abs(Eigen::Map<const Eigen::Vector3f>(&withAovs.normal[3 * q]).norm() - 1) > 1e-4f)) {
+        ADD_FAILURE() << "pixel " << q % w << "," << q / w << ": covered, without a depth or a unit normal";
+        break;
+      }
+    }
+    EXPECT_LT(mse(filled), 1.25 * mse(all)) << "filling costs more than a quarter more error (1 dB) against 256 samples";
+  }
 }
 
 // toSrgb8's table gives the bytes of sRGB's formula, for every kind of value.
@@ -463,8 +478,9 @@ TEST(Scene, DefaultsAndOverridesApply) {
   Scene def = loadScene("");
   EXPECT_EQ(def.render.camera.width, 512);
   EXPECT_EQ(def.render.samplesPerPixel, 9);
-  EXPECT_FLOAT_EQ(def.render.adaptiveContrast, 0.3f);
+  EXPECT_FLOAT_EQ(def.render.adaptiveContrast, 0.25f);
   EXPECT_FLOAT_EQ(def.render.interpolateContrast, 0.1f);
+  EXPECT_EQ(def.render.interpolateLevels, 2);
   EXPECT_EQ(def.model, "builtin");
   EXPECT_TRUE(def.render.animatedSeed);
   Scene s = loadScene("", {"camera.width=200", "samples=9", "lights.directional=[]", "backdrop.enabled=true",

@@ -16,7 +16,7 @@ struct EncodingOptions {
   std::string fps = "30";
   int crf = 18;
   std::string preset = "medium";
-  int encoderThreads = 4;
+  int encoderThreads = 1;
   int audioBitrateKbps = 160;
 };
 

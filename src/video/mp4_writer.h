@@ -31,7 +31,10 @@ struct Mp4WriterSettings {
   std::string preset = "medium"; // x264 preset, ultrafast ... placebo
   // x264's thread count changes its output bytes, so it is an encoding
   // setting of its own, not --threads: the same settings give the same file.
-  int encoderThreads = 4;
+  // One: x264 medium keeps up with the renderer on one thread (about 5 ms a
+  // 512x512 frame), and its frame threads would take cores from it (synth
+  // is 5% faster on two cores with one than with four).
+  int encoderThreads = 1;
   int audioSampleRate = 48000;
   int audioChannels = 1;  // 1 or 2; 0 writes a video without sound
   int audioBitrate = 160000;
