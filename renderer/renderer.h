@@ -58,8 +58,8 @@ struct RenderSettings {
   int samplesPerPixel = 1;
   // Adaptive anti-aliasing (> 0): a first pass of one sample per pixel, then
   // samplesPerPixel only where that image has an edge: the silhouette, or a
-  // 3x3 neighbourhood spanning more than this in display-referred luminance
-  // (0..1). A pixel it refines is exactly the uniform render's. 0: every
+  // pixel and its four neighbours spanning more than this in display-referred
+  // luminance (0..1). A pixel it refines is exactly the uniform render's. 0: every
   // pixel gets samplesPerPixel.
   float adaptiveContrast = 0;
   // With adaptive anti-aliasing (> 0): its first pass traces a checkerboard
