@@ -425,8 +425,12 @@ struct Renderer::Impl {
   // interpolateContrast. fillBetween fills those and marks the rest
   // (`traceSecond`) to be traced. Smooth skin and cloth then cost half the
   // camera and shadow rays; what changes across two pixels is traced as
-  // before. Each filled pixel reads only traced ones, so the result does not
-  // depend on the order or the threads.
+  // before. With two levels (interpolateLevels 2) it traces a quarter, one
+  // pixel of each 2x2 square, fills the squares' centres from their four
+  // diagonal neighbours (tracing those that disagree), then the checkerboard's
+  // other half as above. A fill reads only pixels final before it (traced,
+  // or filled at the level before), never the ones it writes, so the result
+  // does not depend on the order or the threads.
   std::vector<uint8_t> traceFirst, traceSecond;
   void checkerboard() {
     const int W = s.camera.width, H = s.camera.height;
@@ -552,9 +556,10 @@ struct Renderer::Impl {
       return;
     }
     // The pixels to shade (tile-local indices).
-    // In 4x4 blocks: a packet of 16 camera rays is then a small square of
-    // the image (a narrow frustum Embree traverses together) rather than a
-    // row 16 pixels wide, and their shadow rays start close together too.
+    // In 4x4 blocks (8x8 under a mask, which leaves a quarter or half of
+    // them): a packet of 16 camera rays is then a small square of the image
+    // (a narrow frustum Embree traverses together) rather than a row 16
+    // pixels wide, and their shadow rays start close together too.
     auto& pix = t.pix;
     pix.clear();
     const int th = y1 - y0;

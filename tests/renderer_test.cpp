@@ -382,6 +382,33 @@ TEST(Renderer, TheFirstPassFillsBetweenTracedPixels) {
     }
     EXPECT_LT(mse(filled), 1.25 * mse(all)) << "filling costs more than a quarter more error (1 dB) against 256 samples";
   }
+  // An odd size, not a multiple of the tile, the sphere over the frame's
+  // edges: the fills' borders and partial tiles, at any thread count.
+  for (levels = 1; levels <= 2; ++levels) {
+    SCOPED_TRACE(fmt::format("37x45, interpolate_levels {}", levels));
+    auto odd = [&](float interpolate, int threads) {
+      RenderSettings t = s;
+      t.camera = PinholeCamera::fromFieldOfView(37, 45, 30);
+      t.adaptiveContrast = 0.3f, t.interpolateContrast = interpolate, t.interpolateLevels = levels, t.threads = threads;
+      Renderer r(t, sphereMesh(24, 48, pos, 100), {});
+      r.setHead(pos.data(), poseToTransform(at(330)));
+      Framebuffer fb;
+      r.render(3, fb);
+      return fb;
+    };
+    const Framebuffer all = odd(0, 2), filled = odd(0.1f, 2);
+    EXPECT_TRUE(filled.rgb == odd(0.1f, 1).rgb) << "thread count changed the image";
+    size_t covered = 0;
+    double se = 0;
+    for (size_t i = 0; i < filled.rgb.size(); ++i) {
+      ASSERT_TRUE(std::isfinite(filled.rgb[i])) << "value " << i;
+      se += double(filled.rgb[i] - all.rgb[i]) * (filled.rgb[i] - all.rgb[i]);
+    }
+    for (float a : filled.alpha) covered += a > 0;
+    EXPECT_GT(covered, filled.alpha.size() / 2) << "the sphere should fill most of the frame";
+    EXPECT_LT(se / double(filled.rgb.size()), 1e-3) << "the fill strays from tracing every pixel";
+    EXPECT_TRUE(filled.alpha == all.alpha) << "the fill changed the coverage (the silhouette is always refined)";
+  }
 }
 
 // toSrgb8's table gives the bytes of sRGB's formula, for every kind of value.
