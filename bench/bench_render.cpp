@@ -50,8 +50,9 @@ int main(int argc, char** argv) {
   bool shoulders = false;  // --shoulders: the default scene's static torso too, as synth renders it
   for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--no-psnr" || a == "--shoulders") {
-      (a == "--no-psnr" ? quality : shoulders) = a == "--shoulders";
+    if (a == "--no-psnr" || a == "--shoulders") {  // flags without a value
+      if (a == "--no-psnr") quality = false;
+      else shoulders = true;
       --i;
       continue;
     }

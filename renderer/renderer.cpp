@@ -432,10 +432,10 @@ struct Renderer::Impl {
   // or filled at the level before), never the ones it writes, so the result
   // does not depend on the order or the threads.
   std::vector<uint8_t> traceFirst, traceSecond;
-  void checkerboard() {
+  void firstPassMask() {
     const int W = s.camera.width, H = s.camera.height;
     const int tilesX = (W + kTile - 1) / kTile;
-    const bool quarter = s.interpolateLevels >= 2;
+    const bool quarter = s.interpolateLevels >= 2;  // one pixel of each 2x2 square, else a checkerboard
     traceFirst.resize(size_t(W) * size_t(H));
     for (int y = 0; y < H; ++y) {
       uint8_t* row = &traceFirst[size_t(y) * size_t(W)];
@@ -478,8 +478,9 @@ struct Renderer::Impl {
               traceSecond[p] = 1;
               continue;
             }
-            const size_t q[4] = {diagonal ? p - size_t(W) - 1 : p - 1, diagonal ? p - size_t(W) + 1 : p + 1,
-                                 diagonal ? p + size_t(W) - 1 : p - size_t(W), diagonal ? p + size_t(W) + 1 : p + size_t(W)};
+            const size_t corners[4] = {p - size_t(W) - 1, p - size_t(W) + 1, p + size_t(W) - 1, p + size_t(W) + 1};
+            const size_t beside[4] = {p - 1, p + 1, p - size_t(W), p + size_t(W)};
+            const size_t(&q)[4] = diagonal ? corners : beside;
             const float a = fb.alpha[q[0]];
             bool agree = (a == 0 || a == 1) && a == fb.alpha[q[1]] && a == fb.alpha[q[2]] && a == fb.alpha[q[3]];
             for (int c = 0; c < 3 && agree; ++c) {
@@ -921,7 +922,7 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
     // Adaptive anti-aliasing: one sample everywhere, then all `spp` (the
     // same samples a uniform render takes) where that image has an edge.
     if (d.s.interpolateContrast > 0) {
-      d.checkerboard();
+      d.firstPassMask();
       pass(1, d.traceFirst.data(), true);
       if (d.s.interpolateLevels >= 2) {
         d.fillBetween(out, aovs, true);
