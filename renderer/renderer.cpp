@@ -107,6 +107,7 @@ struct Renderer::Impl {
   std::vector<uint8_t> propTiles, occupied;
   std::vector<float> positions;  // camera space, +1 element of padding for SSE loads
   std::vector<float> normals;    // per vertex
+  Eigen::Vector3f strandDirection{0, -1, 0};  // camera space: hair's, see strandAt
   std::unique_ptr<tbb::task_arena> arena;
   std::atomic<uint64_t> rays{0};
   uint64_t lastRays = 0;
@@ -259,11 +260,22 @@ struct Renderer::Impl {
 
   struct Surface {
     Eigen::Vector3f position, normal, albedo;
+    Eigen::Vector3f strand{0, 0, 0};  // hair: the strands' direction, across the normal
     Eigen::Vector2f uv{0, 0};
     const SurfaceMaterial* material = nullptr;
   };
 
   static inline const SurfaceMaterial kPropMaterial{};
+
+  // Hair's strands: combed down and back from the crown, the model's -y
+  // and a little -z (models are y up, z forward), made perpendicular to the
+  // shading normal: down the sides and the back, front to back over the top.
+  // Zero where the surface faces that way (no lobe there).
+  Eigen::Vector3f strandAt(const Eigen::Vector3f& normal) const {
+    const Eigen::Vector3f t = strandDirection - normal * normal.dot(strandDirection);
+    const float len = t.norm();
+    return len > 1e-3f ? Eigen::Vector3f(t / len) : Eigen::Vector3f::Zero();
+  }
 
   // The surface a camera ray (lane `l` of a packet, from the origin) hit.
   Surface surfaceAt(const RTCRayHit16& rh, int l, const Eigen::Vector3f& dir) const {
@@ -283,6 +295,7 @@ struct Renderer::Impl {
         sf.uv = uvAt(i[0]) * w + uvAt(i[1]) * u + uvAt(i[2]) * v;
       }
       sf.material = &mesh.materials[mesh.triangleMaterial[size_t(primID)]];
+      if (sf.material->hair) sf.strand = strandAt(sf.normal);
       sf.albedo = mesh.albedo.empty() ? textureLookup(sf.uv.x(), sf.uv.y()) : interp3(mesh.albedo);
       sf.albedo = sf.albedo.cwiseProduct(sf.material->albedoScale);
     } else {
@@ -294,6 +307,23 @@ struct Renderer::Impl {
     }
     if (sf.normal.dot(dir) > 0) sf.normal = -sf.normal;  // seen from behind (mouth walls)
     return sf;
+  }
+
+  // Hair's highlights (Scheuermann's two shifted Kajiya-Kay lobes): the
+  // primary, white, tilted towards the roots; the secondary, wider and
+  // tilted the other way, tinted: `tint` multiplies the albedo, scaled so
+  // that its brightest channel is 1 (a dark brown's tint is still brown).
+  static void hairLobes(const SurfaceMaterial& mat, const Surface& sf, const Eigen::Vector3f& toLight,
+                        const Eigen::Vector3f& dir, float& spec, float& tint) {
+    if (sf.strand.squaredNorm() == 0) return;
+    const Eigen::Vector3f h = (toLight - dir).normalized();
+    auto lobe = [&](float shift, float exponent) {
+      const float th = (sf.strand + sf.normal * shift).normalized().dot(h);
+      return std::pow(std::max(0.0f, 1 - th * th), 0.5f * exponent) * (exponent + 8.0f) / 8.0f;
+    };
+    spec = mat.specular * lobe(-mat.hairShift, mat.shininess);
+    const float brightest = std::max({sf.albedo.x(), sf.albedo.y(), sf.albedo.z(), 1e-6f});
+    tint = mat.specular * 0.6f * lobe(1.5f * mat.hairShift, 0.25f * mat.shininess) / brightest;
   }
 
   Eigen::Vector3f backgroundAt(int x, int y) const {
@@ -747,21 +777,35 @@ struct Renderer::Impl {
               hx = h2 > 0 ? hx / len : hx, hy = h2 > 0 ? hy / len : hy, hz = h2 > 0 ? hz / len : hz;
               nh[l] = nx[l] * hx + (ny[l] * hy + nz[l] * hz);
             }
-            // Energy-normalized Blinn-Phong lobe (pow only where it is not negligible).
-            float spec[kPacket];
+            // The diffuse falloff per channel (n.l itself for Lambert), the
+            // highlight (the light's colour) and hair's lobe tinted by its
+            // albedo: an energy-normalized Blinn-Phong lobe (pow only where
+            // it is not negligible) or hair's two Kajiya-Kay lobes.
+            float spec[kPacket], tint[kPacket], difR[kPacket], difG[kPacket], difB[kPacket];
             bool lit[kPacket];
             for (int l = 0; l < P; ++l) {
               lit[l] = l < lanes && facing[l] && !blocked[l];
-              spec[l] = 0.0f;
+              spec[l] = tint[l] = 0.0f;
+              difR[l] = difG[l] = difB[l] = nl[l];
               if (!lit[l]) continue;
               const SurfaceMaterial* mat = surf[l].material;
+              if (mat->scatter != Eigen::Vector3f::Ones()) {
+                const Eigen::Vector3f& sc = mat->scatter;
+                const float x = nl[l];
+                difR[l] = x / (sc.x() + (1 - sc.x()) * x), difG[l] = x / (sc.y() + (1 - sc.y()) * x), difB[l] = x / (sc.z() + (1 - sc.z()) * x);
+              }
+              if (mat->hair) {
+                hairLobes(*mat, surf[l], toLight, dir[l], spec[l], tint[l]);
+                continue;
+              }
               const bool lobe = mat == &kPropMaterial ? nh[l] > 0 : nh[l] > highlightCutoff[size_t(mat - mesh.materials.data())];
               if (lobe) spec[l] = mat->specular * std::pow(nh[l], mat->shininess) * (mat->shininess + 8.0f) / 8.0f;
             }
             const float lr = light.color.x(), lg = light.color.y(), lb = light.color.z();
             for (int l = 0; l < P; ++l) {
-              const float sn = spec[l] * nl[l];
-              const float tr = (ar[l] * nl[l] + sn) * lr, tg = (ag[l] * nl[l] + sn) * lg, tb = (ab[l] * nl[l] + sn) * lb;
+              const float sn = spec[l] * nl[l], tn = tint[l] * nl[l];
+              const float tr = (ar[l] * difR[l] + (sn + tn * ar[l])) * lr, tg = (ag[l] * difG[l] + (sn + tn * ag[l])) * lg,
+                          tb = (ab[l] * difB[l] + (sn + tn * ab[l])) * lb;
               cr[l] = lit[l] ? cr[l] + tr : cr[l];
               cg[l] = lit[l] ? cg[l] + tg : cg[l];
               cb[l] = lit[l] ? cb[l] + tb : cb[l];
@@ -880,6 +924,7 @@ void Renderer::setHead(const float* modelPositions, const Eigen::Affine3f& model
       }
     });
     d.computeNormals();
+    d.strandDirection = (modelToCamera.linear() * Eigen::Vector3f(0, -1, -0.3f)).normalized();
     rtcUpdateGeometryBuffer(d.head, RTC_BUFFER_TYPE_VERTEX, 0);
     rtcCommitGeometry(d.head);
     rtcCommitScene(d.scene);

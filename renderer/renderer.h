@@ -5,8 +5,10 @@
 // mesh, its vertices each frame and a rigid transform.
 //
 // Shading: smooth normals interpolated from per-frame vertex normals;
-// per-vertex albedo or a UV texture; Lambert plus a Blinn-Phong lobe per
-// material (skin, eyes, teeth, mouth interior, hair ...).
+// per-vertex albedo or a UV texture; per material (skin, eyes, teeth, mouth
+// interior, hair ...) a diffuse lobe, Lambert or with a subsurface-like
+// falloff per channel, and a Blinn-Phong highlight, or for hair two
+// Kajiya-Kay lobes along the strands.
 //
 // Deterministic: pixel samples come from a hash (sampling.h); tiles are
 // shaded independently, so the image is the same bytes for any thread count.
@@ -38,7 +40,23 @@ inline float srgbToLinear(float c) { return c <= 0.04045f ? c / 12.92f : std::po
 struct SurfaceMaterial {
   Eigen::Vector3f albedoScale = Eigen::Vector3f::Ones();  // multiplies the mesh's albedo
   float specular = 0.04f;    // strength of the highlight
-  float shininess = 24.0f;   // Blinn-Phong exponent
+  float shininess = 24.0f;   // Blinn-Phong exponent (hair: the primary lobe's)
+  // The diffuse falloff in each channel: x / (s + (1 - s) x) for n.l = x.
+  // 1 is Lambert; below 1 the light reaches further round towards the
+  // shadow's edge in that channel, as light scattered under skin does (red
+  // furthest, so the terminator is warm, not grey). A cheap stand-in for
+  // subsurface scattering (in the spirit of wrap lighting) that keeps the
+  // terminator at n.l = 0, where the ray-traced shadows put it.
+  Eigen::Vector3f scatter = Eigen::Vector3f::Ones();
+  // Hair: instead of Blinn-Phong, two Kajiya-Kay lobes about the strands
+  // (combed down and back from the crown), shifted along the normal as the
+  // cuticle's scales tilt them (Scheuermann, "Hair rendering and shading",
+  // GDC 2004, after Marschner et al. 2003): a primary highlight the light's
+  // colour (reflection), tilted towards the roots, and a wider secondary one
+  // tinted by the hair's own colour (light that went through the strand and
+  // back), towards the tips.
+  bool hair = false;
+  float hairShift = 0.1f;  // the lobes' tilt, as a fraction of the normal added to the strand
 };
 
 struct DirectionalLight {

@@ -146,6 +146,77 @@ TEST(Renderer, ShadowsDarkenWhatTheyShouldOnly) {
 }
 
 
+// One sphere at 800 mm lit by one light (no environment), material `m`.
+Framebuffer renderLitSphere(const SurfaceMaterial& m, const Eigen::Vector3f& lightDirection, float albedo) {
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(64);
+  s.sh = {};
+  DirectionalLight key;
+  key.direction = lightDirection.normalized();
+  key.shadows = false;
+  s.lights = {key};
+  RenderMesh mesh = sphereMesh(48, 96, pos, 100);
+  mesh.materials = {m};
+  mesh.albedo.assign(mesh.albedo.size(), albedo);
+  Renderer r(s, std::move(mesh), {});
+  r.setHead(pos.data(), poseToTransform(at(800)));
+  Framebuffer f;
+  r.render(0, f);
+  return f;
+}
+
+TEST(Renderer, SkinScatterCarriesRedTowardsTheTerminatorOnly) {
+  // Lit from the side: n.l runs from 1 to 0 across the sphere.
+  const Eigen::Vector3f side(-1, 0, 0.3f);
+  SurfaceMaterial lambert;
+  lambert.specular = 0;
+  SurfaceMaterial skin = lambert;
+  skin.scatter = {0.5f, 1, 1};
+  const Framebuffer a = renderLitSphere(lambert, side, 0.5f), b = renderLitSphere(skin, side, 0.5f);
+  int warmer = 0;
+  for (size_t p = 0; p < a.alpha.size(); ++p) {
+    EXPECT_EQ(a.rgb[3 * p + 1], b.rgb[3 * p + 1]) << "green is Lambert's at pixel " << p;
+    EXPECT_EQ(a.rgb[3 * p + 2], b.rgb[3 * p + 2]) << "blue is Lambert's at pixel " << p;
+    EXPECT_GE(b.rgb[3 * p], a.rgb[3 * p]) << p;
+    if (a.rgb[3 * p] == 0) {
+      EXPECT_EQ(b.rgb[3 * p], 0.0f) << "no light beyond the terminator, pixel " << p;
+    }
+    // Half-lit: red goes up to twice Lambert's (x / (0.5 + 0.5 x) <= 2x), no more.
+    if (a.rgb[3 * p] > 0) {
+      EXPECT_LE(b.rgb[3 * p], 2 * a.rgb[3 * p] + 1e-6f) << p;
+    }
+    warmer += b.rgb[3 * p] > 1.2f * a.rgb[3 * p] && a.rgb[3 * p] > 0;
+  }
+  EXPECT_GT(warmer, 100) << "the terminator's side should be warmer";
+}
+
+TEST(Renderer, HairsHighlightIsABandAcrossTheStrands) {
+  // Black, lit from the camera: only the highlight shows. The strands run
+  // down the sphere's front (the model's -y), so Kajiya-Kay's highlight is a
+  // band across them, wide and short; Blinn-Phong's is a round spot.
+  // Pixels brighter than half the peak on the peak's row or column.
+  auto extent = [](const Framebuffer& f, bool alongRow) {
+    size_t peak = 0;
+    for (size_t i = 0; i < f.alpha.size(); ++i) peak = f.rgb[3 * i] > f.rgb[3 * peak] ? i : peak;
+    int count = 0;
+    for (size_t k = 0; k < 64; ++k) {
+      const size_t p = alongRow ? peak / 64 * 64 + k : k * 64 + peak % 64;
+      count += f.rgb[3 * p] > 0.5f * f.rgb[3 * peak];
+    }
+    return count;
+  };
+  SurfaceMaterial blinn;
+  blinn.specular = 0.1f;
+  blinn.shininess = 100;
+  SurfaceMaterial hair = blinn;
+  hair.hair = true;
+  const Eigen::Vector3f fromCamera(0, 0, 1);
+  const Framebuffer spot = renderLitSphere(blinn, fromCamera, 0), band = renderLitSphere(hair, fromCamera, 0);
+  EXPECT_NEAR(extent(spot, true), extent(spot, false), 2);
+  EXPECT_GT(extent(band, true), 3 * extent(band, false)) << "across the strands " << extent(band, true) << ", along them "
+                                                         << extent(band, false);
+}
+
 TEST(Renderer, TilesAreSkippedOnlyWhereNothingCanBeHit) {
   // The renderer does not trace tiles that no projected triangle reaches.
   // A floor that runs from behind the camera to 2 m in front projects

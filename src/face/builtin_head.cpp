@@ -65,7 +65,12 @@ float hairCover(const V3& p, float hairline, float ramp) {
 constexpr float kEyeRadius = 12.0f;
 // The lips meet along this height at the front; the mouth is this wide.
 constexpr float kMouthY = -50.0f;
-constexpr float kMouthHalfWidth = 24.5f;
+constexpr float kMouthHalfWidth = 28.5f;
+
+// The lips: deep ellipsoids on the dental arch, their corners meeting the
+// face; where they stand out of it is the vermilion (skinColour reds it).
+float upperLip(const V3& p) { return ellipsoid(p, {0, kMouthY + 3.5f, 74}, {kMouthHalfWidth + 1, 2.0f, 19}); }
+float lowerLip(const V3& p) { return ellipsoid(p, {0, kMouthY - 4.0f, 72}, {kMouthHalfWidth - 1, 2.5f, 18}); }
 
 // The skin as a smooth union of simple solids (mm: x to the subject's left,
 // y up, z forward; the pupils at y = 12). The proportions follow adult norms
@@ -81,15 +86,14 @@ float skinWithoutFissures(const V3& p) {
   const float hair = (5 + 4 * smoothstep(20, 100, p.y())) * hairCover(p, hairlineAt(p), 22);
   float d = ellipsoid(p, {0, 28, -8}, {72, 96, 96}) - hair;
   d = smin(d, ellipsoid(p, {0, -13, 26}, {65, 44, 60}), 24);                                 // midface, cheeks to the zygomas
-  d = smin(d, ellipsoid(p, {0, -59, 32}, {53, 43, 50}), 22);                                 // lower face
-  d = smin(d, capsule(s, {46, -70, 0}, {20, -96, 54}, 8, 9), 16);                          // the mandible's lower edge
-  d = smin(d, ellipsoid(p, {0, -92, 64}, {21, 14, 20}), 12);                                 // chin
+  d = smin(d, ellipsoid(p, {0, -59, 32}, {55, 43, 50}), 22);                                 // lower face
+  d = smin(d, capsule(s, {46.5f, -70, 0}, {20, -98, 54}, 8, 9), 16);                          // the mandible's lower edge
+  d = smin(d, ellipsoid(p, {0, -94, 64}, {21, 14, 20}), 12);                                 // chin
   d = smin(d, ellipsoid(s, {46, -9, 46}, {22, 17, 22}), 18);                                 // cheekbones
   d = smin(d, ellipsoid(p, {0, 33, 73}, {54, 12, 20}), 14);                                  // brow ridge
   d = smin(d, capsule(p, {0, 24, 80}, {0, -16, 104}, 7.0f, 10.5f), 7);                      // nose bridge to tip
   d = smin(d, ellipsoid(s, {12, -22, 90}, {9, 7.5f, 9}), 5);                                // nostril wings
-  d = smin(d, ellipsoid(p, {0, kMouthY + 3.5f, 74}, {kMouthHalfWidth + 1, 3.5f, 19}), 5);    // upper lip
-  d = smin(d, ellipsoid(p, {0, kMouthY - 4.0f, 72}, {kMouthHalfWidth - 1, 4.5f, 18}), 5);    // lower lip
+  d = smin(d, std::min(upperLip(p), lowerLip(p)), 5);
   d = smin(d, ellipsoid(s, kEarCentre, {8, 28, 16}), 7);                                     // ears
   d = smin(d, capsule(p, {0, -70, -8}, {0, -235, -48}, 43, 56), 18);                         // neck, leaning forward
   return d;
@@ -99,7 +103,7 @@ float skinWithoutFissures(const V3& p) {
 // be without the eyes, so the lids can wrap it and close over it.
 V3 eyeCentreAt() {
   float z = 150;
-  const V3 xy(33.0f, 12.0f, 0);
+  const V3 xy(31.5f, 12.0f, 0);
   for (int i = 0; i < 2000 && skinWithoutFissures(V3(xy.x(), xy.y(), z)) > 0; ++i) z -= 0.1f;
   return {xy.x(), xy.y(), z - 1.5f - kEyeRadius};
 }
@@ -286,7 +290,11 @@ Layout buildLayout() {
         f = std::max(f, L.pocketFraction[size_t(id)]);
       }
     }
-    if (!inPocket) return FaceMaterial::kSkin;
+    if (!inPocket) {
+      // Hair where it surely grows: past the texture's ragged hairline.
+      const V3 centre = (L.rest[size_t(a)] + L.rest[size_t(b)] + L.rest[size_t(c)]) / 3;
+      return hairCover(centre, hairlineAt(centre) + 6, 4) > 0.5f ? FaceMaterial::kHair : FaceMaterial::kSkin;
+    }
     return (f > 0.1f && f < 0.35f) || (f > 0.72f && f < 0.92f) ? FaceMaterial::kTeeth : FaceMaterial::kMouthInterior;
   };
   auto tri = [&](int a, int b, int c) {
@@ -417,8 +425,8 @@ std::vector<NamedField> identityFields() {
       {"nose_tip_lift", translate({0, -17, 104}, {10, 8, 10}, {0, 3, 0})},
       {"cheek_fullness", push({45, -25, 48}, {20, 20, 20}, 4)},
       {"brow_ridge", push({0, 32, 72}, {45, 8, 12}, 3)},
-      {"upper_lip_thickness", push({0, -39, 88}, {20, 4, 8}, 2)},
-      {"lower_lip_thickness", push({0, -51, 85}, {20, 5, 8}, 2)},
+      {"upper_lip_thickness", push({0, kMouthY + 3.5f, 88}, {20, 4, 8}, 2)},
+      {"lower_lip_thickness", push({0, kMouthY - 4.0f, 86}, {20, 5, 8}, 2)},
       {"chin_protrusion", translate({0, -88, 58}, {25, 18, 20}, {0, 0, 5})},
       {"chin_width", scale({0, -88, 52}, {30, 20, 25}, {0.15f, 0, 0})},
       {"forehead_height", translate({0, 70, 48}, {60, 25, 50}, {0, 5, 0})},
@@ -567,7 +575,7 @@ V3 skinColour(const V3& p, float u, float v) {
   c = c.cwiseProduct(V3(1.0f, 0.96f, 0.95f)) * (1 - 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20})) +
       V3(0.88f, 0.58f, 0.52f) * 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20});
   // Lips.
-  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 1), 2.0f) + std::pow((p.y() - kMouthY) / 7.5f, 2.0f)) * smoothstep(62, 74, p.z());
+  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 4), 2.0f) + std::pow((p.y() - kMouthY) / 3.0f, 2.0f)) * smoothstep(62, 74, p.z());
   c = c * (1 - lips) + V3(0.70f, 0.36f, 0.35f) * (0.95f + 0.1f * n2) * lips;
   // Eyebrows: an arch of short dark strokes.
   const float browY = 30.5f + 3.5f * std::sin(std::clamp((ax - 12) / 38, 0.0f, 1.0f) * float(M_PI)) - 0.06f * std::max(0.0f, ax - 40);

@@ -11,15 +11,17 @@ RenderMesh renderMeshFor(const MorphableModel& model) {
   mesh.uvs = model.uvs;
   mesh.albedo = model.albedo;
   // One SurfaceMaterial per FaceMaterial, in enum order: skin has a broad,
-  // faint highlight; eyes a tight bright one (the catch light that makes eyes
-  // read as wet); teeth a little; the mouth's inside is darker and matte.
+  // faint highlight and lets red light further round than green and blue
+  // (scattered under the skin); eyes a tight bright highlight (the catch
+  // light that makes eyes read as wet); teeth a little; the mouth's inside
+  // is darker and matte; hair has its anisotropic highlights along the strands.
   mesh.materials.resize(kFaceMaterialCount);
-  mesh.materials[size_t(FaceMaterial::kSkin)] = {Eigen::Vector3f::Ones(), 0.05f, 14.0f};
+  mesh.materials[size_t(FaceMaterial::kSkin)] = {{0.95f, 0.97f, 0.98f}, 0.05f, 14.0f, {0.75f, 0.9f, 0.93f}};
   mesh.materials[size_t(FaceMaterial::kSclera)] = {Eigen::Vector3f::Ones(), 0.35f, 300.0f};
   mesh.materials[size_t(FaceMaterial::kIris)] = {Eigen::Vector3f::Ones(), 0.45f, 400.0f};
   mesh.materials[size_t(FaceMaterial::kTeeth)] = {Eigen::Vector3f::Ones(), 0.12f, 40.0f};
   mesh.materials[size_t(FaceMaterial::kMouthInterior)] = {Eigen::Vector3f::Constant(0.7f), 0.02f, 10.0f};
-  mesh.materials[size_t(FaceMaterial::kHair)] = {Eigen::Vector3f::Ones(), 0.02f, 10.0f};
+  mesh.materials[size_t(FaceMaterial::kHair)] = {Eigen::Vector3f::Ones(), 0.03f, 40.0f, Eigen::Vector3f::Ones(), true, 0.1f};
   mesh.triangleMaterial.reserve(model.materials.size());
   for (FaceMaterial m : model.materials) mesh.triangleMaterial.push_back(uint16_t(m));
   if (!model.texture.empty()) {
