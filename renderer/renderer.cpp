@@ -261,6 +261,7 @@ struct Renderer::Impl {
   struct Surface {
     Eigen::Vector3f position, normal, albedo;
     Eigen::Vector3f strand{0, 0, 0};  // hair: the strands' direction, across the normal
+    float gloss = 1;                  // the mesh's gloss map here
     Eigen::Vector2f uv{0, 0};
     const SurfaceMaterial* material = nullptr;
   };
@@ -295,6 +296,7 @@ struct Renderer::Impl {
         sf.uv = uvAt(i[0]) * w + uvAt(i[1]) * u + uvAt(i[2]) * v;
       }
       sf.material = &mesh.materials[mesh.triangleMaterial[size_t(primID)]];
+      if (!mesh.gloss.empty()) sf.gloss = mesh.gloss[i[0]] * w + mesh.gloss[i[1]] * u + mesh.gloss[i[2]] * v;
       if (sf.material->hair) sf.strand = strandAt(sf.normal);
       sf.albedo = mesh.albedo.empty() ? textureLookup(sf.uv.x(), sf.uv.y()) : interp3(mesh.albedo);
       sf.albedo = sf.albedo.cwiseProduct(sf.material->albedoScale);
@@ -799,7 +801,7 @@ struct Renderer::Impl {
                 continue;
               }
               const bool lobe = mat == &kPropMaterial ? nh[l] > 0 : nh[l] > highlightCutoff[size_t(mat - mesh.materials.data())];
-              if (lobe) spec[l] = mat->specular * std::pow(nh[l], mat->shininess) * (mat->shininess + 8.0f) / 8.0f;
+              if (lobe) spec[l] = surf[l].gloss * mat->specular * std::pow(nh[l], mat->shininess) * (mat->shininess + 8.0f) / 8.0f;
             }
             const float lr = light.color.x(), lg = light.color.y(), lb = light.color.z();
             for (int l = 0; l < P; ++l) {

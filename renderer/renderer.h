@@ -115,6 +115,7 @@ struct RenderMesh {
   std::vector<uint16_t> triangleMaterial;  // index into `materials`, per triangle
   std::vector<SurfaceMaterial> materials;
   std::vector<float> albedo;  // 3 per vertex, linear; empty to use the texture
+  std::vector<float> gloss;   // 1 per vertex, scales the highlight (Blinn-Phong's); empty: 1
   std::vector<float> uvs;     // 2 per vertex, v up
   int textureWidth = 0, textureHeight = 0;
   std::vector<float> texture;  // linear RGB, row 0 at v = 1

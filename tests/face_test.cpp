@@ -106,6 +106,16 @@ TEST(ModelFile, RoundTripsExactly) {
   EXPECT_EQ(back.uvs, m.uvs);
   EXPECT_EQ(back.albedo, m.albedo);
   EXPECT_EQ(back.regions, m.regions);
+  EXPECT_TRUE(back.gloss.empty());
+  // The gloss map is optional: saved when there is one, and checked.
+  m.gloss = {0.5f, 1, 2};
+  saveModel(m, dir / "glossy.ptm");
+  EXPECT_EQ(loadModel(dir / "glossy.ptm").gloss, m.gloss);
+  m.gloss = {1, 1};
+  EXPECT_THROW(saveModel(m, dir / "bad.ptm"), Error);
+  m.gloss = {1, -1, 1};
+  EXPECT_THROW(saveModel(m, dir / "bad.ptm"), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.ptm"));
 }
 
 // loadModel refuses `path` with one short Error naming it and saying `words`.

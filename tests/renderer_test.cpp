@@ -190,6 +190,30 @@ TEST(Renderer, SkinScatterCarriesRedTowardsTheTerminatorOnly) {
   EXPECT_GT(warmer, 100) << "the terminator's side should be warmer";
 }
 
+TEST(Renderer, TheGlossMapScalesTheHighlight) {
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(64);
+  s.sh = {};
+  DirectionalLight key;
+  key.direction = Eigen::Vector3f(0.2f, 0.1f, 1).normalized();
+  s.lights = {key};
+  Framebuffer plain, glossy;
+  for (Framebuffer* f : {&plain, &glossy}) {
+    RenderMesh mesh = sphereMesh(48, 96, pos, 100);
+    mesh.albedo.assign(mesh.albedo.size(), 0.0f);  // black: only the highlight shows
+    if (f == &glossy) mesh.gloss.assign(size_t(mesh.vertexCount), 2.0f);
+    Renderer r(s, std::move(mesh), {});
+    r.setHead(pos.data(), poseToTransform(at(800)));
+    r.render(0, *f);
+  }
+  float peak = 0;
+  for (size_t i = 0; i < plain.rgb.size(); ++i) {
+    peak = std::max(peak, plain.rgb[i]);
+    EXPECT_NEAR(glossy.rgb[i], 2 * plain.rgb[i], 1e-6f) << i;
+  }
+  EXPECT_GT(peak, 0.01f);
+}
+
 TEST(Renderer, HairsHighlightIsABandAcrossTheStrands) {
   // Black, lit from the camera: only the highlight shows. The strands run
   // down the sphere's front (the model's -y), so Kajiya-Kay's highlight is a

@@ -61,7 +61,7 @@ std::string describePtm(const std::string& path, uint64_t bytes) {
   line(out, "identity", fmt::format("{} modes: {}", m.identityCount(), joinNames(m.identityNames, 8)));
   line(out, "expression", fmt::format("{} modes: {}", m.expressionCount(), joinNames(m.expressionNames, 100)));
   line(out, "appearance",
-       fmt::format("{}{}{}", m.uvs.empty() ? "no UVs" : "UVs", m.albedo.empty() ? "" : ", per-vertex albedo",
+       fmt::format("{}{}{}{}", m.uvs.empty() ? "no UVs" : "UVs", m.albedo.empty() ? "" : ", per-vertex albedo", m.gloss.empty() ? "" : ", a gloss map",
                    m.texture.empty() ? "" : fmt::format(", {}x{} texture", m.textureWidth, m.textureHeight)));
   int counts[kFaceMaterialCount] = {};
   for (FaceMaterial f : m.materials) ++counts[int(f)];

@@ -575,7 +575,7 @@ V3 skinColour(const V3& p, float u, float v) {
   c = c.cwiseProduct(V3(1.0f, 0.96f, 0.95f)) * (1 - 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20})) +
       V3(0.88f, 0.58f, 0.52f) * 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20});
   // Lips.
-  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 4), 2.0f) + std::pow((p.y() - kMouthY) / 3.0f, 2.0f)) * smoothstep(62, 74, p.z());
+  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 5), 2.0f) + std::pow((p.y() - kMouthY) / (p.y() > kMouthY ? 4.0f : 3.0f), 2.0f)) * smoothstep(62, 74, p.z());
   c = c * (1 - lips) + V3(0.70f, 0.36f, 0.35f) * (0.95f + 0.1f * n2) * lips;
   // Eyebrows: an arch of short dark strokes.
   const float browY = 30.5f + 3.5f * std::sin(std::clamp((ax - 12) / 38, 0.0f, 1.0f) * float(M_PI)) - 0.06f * std::max(0.0f, ax - 40);
@@ -607,7 +607,10 @@ V3 textureColour(const SkinPainter& painter, float u, float v) {
     const float f = (v - kPocketV0) / 0.1f;
     const bool teeth = (f > 0.1f && f < 0.35f) || (f > 0.72f && f < 0.92f);
     if (teeth) return V3(0.84f, 0.82f, 0.76f) * (0.9f + 0.1f * std::abs(std::sin(u * kColumns * 0.9f)));
-    return V3(0.30f, 0.09f, 0.10f) * (0.6f + 0.4f * std::abs(f - 0.55f) * 2);
+    // Behind the lower teeth, the tongue; above and behind it the dark mouth.
+    const float tongue = smoothstep(0.42f, 0.52f, f) * smoothstep(0.74f, 0.70f, f) * smoothstep(0.42f, 0.30f, std::abs(u - 0.5f));
+    const V3 mouth = V3(0.30f, 0.09f, 0.10f) * (0.6f + 0.4f * std::abs(f - 0.55f) * 2);
+    return mouth * (1 - tongue) + V3(0.62f, 0.30f, 0.30f) * (0.9f + 0.1f * valueNoise(u * 300, f * 40, 8)) * tongue;
   }
   const float r = std::hypot(u - 0.1f, v - 0.1f);  // the eye's disc
   if (u < 0.2f && v < 0.2f) {
@@ -679,6 +682,18 @@ MorphableModel makeBuiltinHead() {
       }
     }
   });
+
+  // The gloss map: skin shines more where it is oilier and stretched over
+  // bone (the forehead, the nose's ridge and tip, the chin: the T-zone) and
+  // where it is wet (the lips), less on the cheeks.
+  m.gloss.assign(n, 1.0f);
+  for (size_t i = 0; i < n; ++i) {
+    if (layout.part[i] != Part::kSkinUpper && layout.part[i] != Part::kSkinLower) continue;
+    const V3& p = layout.rest[i];
+    const float tZone = 0.8f * gauss(p, {0, 48, 78}, {28, 16, 22}) + 1.0f * gauss(p, {0, -4, 100}, {9, 20, 12}) +
+                        0.4f * gauss(p, {0, -92, 66}, {14, 10, 14});
+    m.gloss[i] = std::min(2.5f, 0.75f + tZone + 0.9f * lipWeight(p));
+  }
 
   // Regions.
   float noseTipY = 0, noseTipZ = -1e9f;

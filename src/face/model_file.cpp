@@ -49,6 +49,7 @@ void saveModel(const MorphableModel& m, const std::string& path) {
       {"materials", "u8", materials.data(), materials.size()},
       {"uvs", "f32", m.uvs.data(), m.uvs.size()},
       {"albedo", "f32", m.albedo.data(), m.albedo.size()},
+      {"gloss", "f32", m.gloss.data(), m.gloss.size()},
       {"texture", "u8", m.texture.data(), m.texture.size()},
   };
   nlohmann::json meta;
@@ -155,6 +156,9 @@ void readArrays(const std::string& path, const std::string& b, uint32_t jsonByte
     } else if (name == "albedo") {
       m.albedo.resize(count);
       copyTo(m.albedo.data());
+    } else if (name == "gloss") {
+      m.gloss.resize(count);
+      copyTo(m.gloss.data());
     } else if (name == "texture") {
       m.texture.resize(count);
       copyTo(m.texture.data());

@@ -99,6 +99,10 @@ void MorphableModel::validate(const std::string& what) const {
   if (materials.size() != triangles.size() / 3) fail("{}: {} materials for {} triangles", what, materials.size(), triangles.size() / 3);
   if (!uvs.empty() && uvs.size() != size_t(v) * 2) fail("{}: {} UVs for {} vertices", what, uvs.size() / 2, v);
   if (!albedo.empty() && albedo.size() != size_t(v) * 3) fail("{}: {} albedo values for {} vertices", what, albedo.size() / 3, v);
+  if (!gloss.empty() && gloss.size() != size_t(v)) fail("{}: {} gloss values for {} vertices", what, gloss.size(), v);
+  for (float g : gloss) {
+    if (!(g >= 0 && g <= 100)) fail("{}: a gloss value of {} (expected 0 to 100)", what, g);
+  }
   if (albedo.empty() && texture.empty()) fail("{}: neither per-vertex albedo nor a texture", what);
   for (const std::vector<float>* a : {&uvs, &albedo}) {
     for (float x : *a) {

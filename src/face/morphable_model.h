@@ -52,6 +52,10 @@ struct MorphableModel {
   std::vector<FaceMaterial> materials;      // F
   std::vector<float> uvs;                   // 2V in [0,1], v up; empty if none
   std::vector<float> albedo;                // 3V linear RGB; empty if textured
+  // Optional, V: how glossy the skin is at each vertex, scaling the
+  // material's highlight (1: as the material; the forehead and the nose
+  // shine more, the cheeks less). Empty: 1 everywhere.
+  std::vector<float> gloss;
   int textureWidth = 0, textureHeight = 0;  // optional sRGB texture
   std::vector<uint8_t> texture;             // RGB8, row 0 at the top (v = 1)
 

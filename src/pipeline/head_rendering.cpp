@@ -10,6 +10,7 @@ RenderMesh renderMeshFor(const MorphableModel& model) {
   mesh.triangles = model.triangles;
   mesh.uvs = model.uvs;
   mesh.albedo = model.albedo;
+  mesh.gloss = model.gloss;
   // One SurfaceMaterial per FaceMaterial, in enum order: skin has a broad,
   // faint highlight and lets red light further round than green and blue
   // (scattered under the skin); eyes a tight bright highlight (the catch
