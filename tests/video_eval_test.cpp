@@ -261,6 +261,31 @@ TEST(FaceProportions, MeasuresShapeNotPlacement) {
   EXPECT_NE(md.find(fmt::format("| mean +- std | {:.3f} +- 0.000 |", q.width)), std::string::npos) << md;
 }
 
+// Issue 17's floor: the built-in head's proportions, as dlib reads its
+// frontal render, within 5% of the published adult norms
+// (docs/look-development.md: the 3D Facial Norms and Farkas's, men and women
+// averaged, in the eyes' centres' distance). A change to the head that
+// breaks this should say so.
+TEST(FaceProportions, TheBuiltinHeadIsWithinFivePercentOfTheAdultNorms) {
+  HeadVideo& head = builtinHead512();
+  const Eigen::VectorXf identity = Eigen::VectorXf::Zero(head.model().identityCount());
+  const Eigen::VectorXf expression = Eigen::VectorXf::Zero(head.model().expressionCount());
+  const PinholeCamera& camera = head.scene().render.camera;
+  const FaceLandmarker::Result face =
+      landmarker().findRgb(head.renderRgb8(0, head.restPose(), identity, expression), camera.width, camera.height);
+  ASSERT_TRUE(face.hasLandmarks);
+  const FaceProportions p = faceProportions(face.points);
+  struct Norm {
+    const char* what;
+    float measured, facialNorms3d, farkas;
+  };
+  for (const Norm& n : {Norm{"width (zy-zy)", p.width, 2.24f, 2.19f}, Norm{"height (n-gn)", p.height, 2.06f, 2.01f},
+                        Norm{"mouth (ch-ch)", p.mouth, 0.83f, 0.81f}, Norm{"lips (ls-li)", p.lips, 0.27f, 0.27f}}) {
+    EXPECT_NEAR(n.measured / n.facialNorms3d, 1.0f, 0.05f) << n.what << " " << n.measured << ", the 3D Facial Norms " << n.facialNorms3d;
+    EXPECT_NEAR(n.measured / n.farkas, 1.0f, 0.05f) << n.what << " " << n.measured << ", Farkas " << n.farkas;
+  }
+}
+
 // --- Videos -----------------------------------------------------------------
 
 TEST(VideoEval, SynthVideoIsInSync) {

@@ -58,8 +58,39 @@ float hairlineAt(const V3& p) {
 // 0 where the skin is bare .. 1 in the hair, ramping over `ramp` mm above the hairline.
 float hairCover(const V3& p, float hairline, float ramp) {
   float hair = smoothstep(hairline - 4, hairline + ramp, p.y());
-  hair = std::max(hair, smoothstep(-30, -50, p.z()) * smoothstep(-55, -55 + ramp + 8, p.y()));  // the back down to the nape
+  // The back, down to the nape; its edge behind the ears slants back as it goes down.
+  const float back = -28 - 0.6f * std::max(0.0f, -5 - p.y());
+  hair = std::max(hair, smoothstep(back, back - 16, p.z()) * smoothstep(-55, -55 + ramp + 8, p.y()));
   return hair * (1 - smoothstep(0.3f, 0.6f, gauss(mirrorX(p), kEarCentre, {12, 32, 20})));
+}
+
+// The ears are meshes of their own: a height field over the ear's plane
+// (the skin's grid, one ray per point from the head's centre, cannot show a
+// rim that stands out of the head). The left ear's frame (x > 0): its plane
+// faces out and a little forward (the back edge stands 6 mm out, the front
+// is tucked into the head), y up, z forward along it; w is the height out of
+// it. About 62 mm long and 32 wide (Farkas's ear length, 62 / 59 mm), from
+// the brows' height to the nose's base.
+constexpr float kEarHalfLength = 31, kEarHalfWidth = 16;
+constexpr float kEarFlare = 0.35f;  // radians
+const V3 kEarOrigin(69, 1, -10);
+V3 earPoint(float y, float z, float w) {  // the left ear's frame -> model space
+  const float c = std::cos(kEarFlare), sn = std::sin(kEarFlare);
+  return kEarOrigin + V3(c, 0, sn) * w + V3(0, 1, 0) * y + V3(-sn, 0, c) * z;
+}
+// The lateral surface's height: a plate thinning to its edge, the helix's
+// rolled rim round the top and the back, the antihelix inside it, the
+// concha's bowl in front, the lobe below; past the outline it drops into the
+// head, so the mesh's border is hidden.
+float earHeight(float y, float z) {
+  const float r = std::hypot(y / kEarHalfLength, (z + 1) / kEarHalfWidth);
+  const float topAndBack = std::max(smoothstep(-8, 6, y), smoothstep(5, -3, z));
+  float w = 3.0f + 2.0f * (1 - std::min(r, 1.0f));
+  w += 3.5f * std::exp(-((r - 0.86f) / 0.08f) * ((r - 0.86f) / 0.08f)) * topAndBack;          // helix
+  w += 1.5f * std::exp(-((r - 0.58f) / 0.09f) * ((r - 0.58f) / 0.09f)) * smoothstep(-14, -4, y) * smoothstep(6, -2, z);  // antihelix
+  w -= 3.5f * std::exp(-0.5f * (((y + 4) / 8) * ((y + 4) / 8) + ((z - 2) / 5.5f) * ((z - 2) / 5.5f)));          // concha
+  w += 1.5f * std::exp(-0.5f * (((y + 24) / 5) * ((y + 24) / 5) + (z / 6) * (z / 6)));       // lobe
+  return w - 35.0f * smoothstep(0.97f, 1.15f, r);
 }
 
 constexpr float kEyeRadius = 12.0f;
@@ -69,8 +100,8 @@ constexpr float kMouthHalfWidth = 28.5f;
 
 // The lips: deep ellipsoids on the dental arch, their corners meeting the
 // face; where they stand out of it is the vermilion (skinColour reds it).
-float upperLip(const V3& p) { return ellipsoid(p, {0, kMouthY + 3.5f, 74}, {kMouthHalfWidth + 1, 2.0f, 19}); }
-float lowerLip(const V3& p) { return ellipsoid(p, {0, kMouthY - 4.0f, 72}, {kMouthHalfWidth - 1, 2.5f, 18}); }
+float upperLip(const V3& p) { return ellipsoid(p, {0, kMouthY + 2.0f, 74}, {kMouthHalfWidth + 1, 2.0f, 19}); }
+float lowerLip(const V3& p) { return ellipsoid(p, {0, kMouthY - 2.5f, 72}, {kMouthHalfWidth - 1, 2.5f, 18}); }
 
 // The skin as a smooth union of simple solids (mm: x to the subject's left,
 // y up, z forward; the pupils at y = 12). The proportions follow adult norms
@@ -94,7 +125,6 @@ float skinWithoutFissures(const V3& p) {
   d = smin(d, capsule(p, {0, 24, 80}, {0, -16, 104}, 7.0f, 10.5f), 7);                      // nose bridge to tip
   d = smin(d, ellipsoid(s, {12, -22, 90}, {9, 7.5f, 9}), 5);                                // nostril wings
   d = smin(d, std::min(upperLip(p), lowerLip(p)), 5);
-  d = smin(d, ellipsoid(s, kEarCentre, {8, 28, 16}), 7);                                     // ears
   d = smin(d, capsule(p, {0, -70, -8}, {0, -235, -48}, 43, 56), 18);                         // neck, leaning forward
   return d;
 }
@@ -179,7 +209,7 @@ constexpr int kPocketRows = 10;
 constexpr int kEyeRings = 18, kEyeSegments = 28;
 const V3 kStarCentre(0, -15, 5);  // every skin point is seen from here along one ray
 
-enum class Part : uint8_t { kSkinUpper, kSkinLower, kPocket, kEyeLeft, kEyeRight };
+enum class Part : uint8_t { kSkinUpper, kSkinLower, kPocket, kEyeLeft, kEyeRight, kEar };
 
 struct Layout {
   std::vector<V3> rest;
@@ -189,6 +219,10 @@ struct Layout {
   std::vector<int> upperOf, lowerOf;  // pocket vertex -> its column's lip vertices
   std::vector<uint32_t> tris;
   std::vector<FaceMaterial> materials;
+  // The skin grid as made: its rows' angles from the top and its points,
+  // row by row (kColumns + 1 each), for painting the texture.
+  std::vector<float> theta;
+  std::vector<V3> skinPoints;
 };
 
 // Rows and columns are densest ahead and at the equator, across the face
@@ -201,8 +235,13 @@ V3 direction(float theta, float phi) {
 }
 
 // UV charts: the skin grid takes v in [0.3, 1]; the mouth pocket v in [0.2, 0.3);
-// the eyes a disc in the square [0, 0.2)^2.
+// the eyes a disc in the square [0, 0.2)^2; the ears v in [0, 0.2), the left
+// u in [0.2, 0.6), the right u in [0.6, 1).
 constexpr float kSkinV0 = 0.3f, kPocketV0 = 0.2f;
+constexpr int kEarRows = 44, kEarColumns = 24;
+// A point of an ear's chart in its frame: y, z over the outline's box and a bit past it.
+float earY(float fraction) { return 1.15f * kEarHalfLength * (2 * fraction - 1); }
+float earZ(float fraction) { return -1 + 1.15f * kEarHalfWidth * (2 * fraction - 1); }
 
 Layout buildLayout() {
   Layout L;
@@ -233,6 +272,8 @@ Layout buildLayout() {
     const size_t row = k / size_t(kColumns + 1), j = k % size_t(kColumns + 1);
     skinPoints[k] = projectToSurface(skin, kStarCentre, direction(theta[row], phiAt(float(j) / kColumns)));
   });
+  L.theta = theta;
+  L.skinPoints = skinPoints;
   auto ringAt = [&](int row, Part part) {
     std::vector<int> ring;
     const float v = kSkinV0 + (1 - kSkinV0) * (1 - theta[size_t(row)] / float(M_PI));
@@ -336,6 +377,32 @@ Layout buildLayout() {
       }
     }
   }
+  // The ears: a grid over each ear's plane (see earHeight).
+  for (int side = 0; side < 2; ++side) {
+    const int first = int(L.rest.size());
+    for (int i = 0; i <= kEarRows; ++i) {
+      for (int j = 0; j <= kEarColumns; ++j) {
+        const float fy = float(i) / kEarRows, fz = float(j) / kEarColumns;
+        V3 p = earPoint(earY(fy), earZ(fz), earHeight(earY(fy), earZ(fz)));
+        if (side == 1) p.x() = -p.x();
+        add(p, 0.2f + 0.4f * float(side) + 0.4f * fz, 0.2f * fy, Part::kEar);
+      }
+    }
+    for (int i = 0; i < kEarRows; ++i) {
+      for (int j = 0; j < kEarColumns; ++j) {
+        const uint32_t a = uint32_t(first + i * (kEarColumns + 1) + j), b = a + 1;
+        const uint32_t c = a + uint32_t(kEarColumns + 1), d = c + 1;
+        // Counter-clockwise seen from outside: the left ear's out (+w) is
+        // y x z; the right ear is its mirror image.
+        if (side == 0) {
+          L.tris.insert(L.tris.end(), {a, c, d, a, d, b});
+        } else {
+          L.tris.insert(L.tris.end(), {a, d, c, a, b, d});
+        }
+        L.materials.insert(L.materials.end(), {FaceMaterial::kSkin, FaceMaterial::kSkin});
+      }
+    }
+  }
   return L;
 }
 
@@ -356,7 +423,7 @@ Eigen::VectorXf modeFrom(const FieldContext& ctx, const Field& field, bool eyesF
   std::vector<V3> disp(n, V3::Zero());
   for (size_t i = 0; i < n; ++i) {
     const Part part = L.part[i];
-    if (part == Part::kSkinUpper || part == Part::kSkinLower) disp[i] = field(L.rest[i], ctx.normals[i], part);
+    if (part == Part::kSkinUpper || part == Part::kSkinLower || part == Part::kEar) disp[i] = field(L.rest[i], ctx.normals[i], part);
   }
   const V3 eyeL = kEyeCentre, eyeR(-kEyeCentre.x(), kEyeCentre.y(), kEyeCentre.z());
   const V3 dEyeL = eyesFollow ? field(eyeL, V3(0, 0, 1), Part::kSkinUpper) : V3::Zero();
@@ -538,32 +605,23 @@ std::vector<NamedField> expressionFields() {
 
 // ---- The texture, painted in UV space from the rest shape. ----
 
+// Where a texel of the skin's chart lies on the head: the skin grid's points
+// interpolated (the chart is the grid: u its columns, v its rows' angles),
+// so what is painted follows the surface as meshed, the cut lids' and the
+// lips' crease included.
 struct SkinPainter {
-  // A coarse table of the skin's distance from the star centre, to place a
-  // texel on the head without marching a ray for each of them.
-  static constexpr int kT = 128, kP = 256;
-  std::vector<float> distance;
-  SkinPainter() : distance(size_t(kT + 1) * kP) {
-    for (int i = 0; i <= kT; ++i) {
-      for (int j = 0; j < kP; ++j) {
-        const V3 d = direction(float(M_PI) * float(i) / kT, phiAt(float(j) / kP));
-        distance[size_t(i) * kP + size_t(j)] = (projectToSurface(skinWithoutFissures, kStarCentre, d) - kStarCentre).norm();
-      }
-    }
-  }
+  const Layout& layout;
   V3 pointAt(float u, float v) const {
-    const float theta = float(M_PI) * (1 - (v - kSkinV0) / (1 - kSkinV0));
-    const float ti = std::clamp(theta / float(M_PI) * kT, 0.0f, float(kT));
-    // phiAt is monotone: invert it by bisection to find the table column.
-    const float phi = phiAt(u);
-    float lo = 0, hi = 1;
-    for (int k = 0; k < 24; ++k) (phiAt(0.5f * (lo + hi)) < phi ? lo : hi) = 0.5f * (lo + hi);
-    const float pj = 0.5f * (lo + hi) * kP;
-    const int i0 = std::min(int(ti), kT - 1), j0 = int(pj) % kP, j1 = (j0 + 1) % kP;
-    const float fi = ti - float(i0), fj = pj - std::floor(pj);
-    auto at = [&](int i, int j) { return distance[size_t(i) * kP + size_t(j)]; };
-    const float r = (at(i0, j0) * (1 - fj) + at(i0, j1) * fj) * (1 - fi) + (at(i0 + 1, j0) * (1 - fj) + at(i0 + 1, j1) * fj) * fi;
-    return kStarCentre + direction(theta, phi) * r;
+    const std::vector<float>& theta = layout.theta;
+    const float t = float(M_PI) * (1 - (v - kSkinV0) / (1 - kSkinV0));
+    // Rows 1 .. kRows - 1 are the grid's (the poles are single vertices).
+    const size_t row = size_t(std::clamp(int(std::upper_bound(theta.begin(), theta.end(), t) - theta.begin()) - 1, 1, kRows - 2));
+    const float fr = std::clamp((t - theta[row]) / (theta[row + 1] - theta[row]), 0.0f, 1.0f);
+    const float x = std::clamp(u, 0.0f, 1.0f) * kColumns;
+    const size_t col = size_t(std::min(int(x), kColumns - 1));
+    const float fc = x - float(col);
+    auto at = [&](size_t r, size_t c) { return layout.skinPoints[r * size_t(kColumns + 1) + c]; };
+    return (at(row, col) * (1 - fc) + at(row, col + 1) * fc) * (1 - fr) + (at(row + 1, col) * (1 - fc) + at(row + 1, col + 1) * fc) * fr;
   }
 };
 
@@ -624,6 +682,12 @@ V3 textureColour(const SkinPainter& painter, float u, float v) {
     }
     return V3(0.93f, 0.91f, 0.88f) * (1 - 0.25f * smoothstep(0.06f, 0.095f, r));
   }
+  if (v < 0.2f) {  // an ear: its skin, a little redder (thin, the blood shows through)
+    const float side = u >= 0.6f ? 1.0f : 0.0f, fz = (u - 0.2f - 0.4f * side) / 0.4f, fy = v / 0.2f;
+    V3 p = earPoint(earY(fy), earZ(fz), earHeight(earY(fy), earZ(fz)));
+    if (side > 0) p.x() = -p.x();
+    return skinColour(p, u, v).cwiseProduct(V3(1.0f, 0.93f, 0.92f));
+  }
   return V3(0.5f, 0.5f, 0.5f);
 }
 
@@ -668,7 +732,7 @@ MorphableModel makeBuiltinHead() {
   for (const NamedField& f : exps) m.expressionNames.push_back(f.name);
 
   // The texture.
-  const SkinPainter painter;
+  const SkinPainter painter{layout};
   m.textureWidth = m.textureHeight = 1024;
   m.texture.resize(size_t(m.textureWidth) * size_t(m.textureHeight) * 3);
   tbb::parallel_for(0, m.textureHeight, [&](int y) {
@@ -688,6 +752,7 @@ MorphableModel makeBuiltinHead() {
   // where it is wet (the lips), less on the cheeks.
   m.gloss.assign(n, 1.0f);
   for (size_t i = 0; i < n; ++i) {
+    if (layout.part[i] == Part::kEar) m.gloss[i] = 0.75f;
     if (layout.part[i] != Part::kSkinUpper && layout.part[i] != Part::kSkinLower) continue;
     const V3& p = layout.rest[i];
     const float tZone = 0.8f * gauss(p, {0, 48, 78}, {28, 16, 22}) + 1.0f * gauss(p, {0, -4, 100}, {9, 20, 12}) +
@@ -711,6 +776,7 @@ MorphableModel makeBuiltinHead() {
       m.regions["eyes"].push_back(id);
       continue;
     }
+    if (part == Part::kEar) continue;
     if (part == Part::kPocket) {
       m.regions["mouth_interior"].push_back(id);
       m.regions["lower_face"].push_back(id);
