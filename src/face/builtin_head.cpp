@@ -118,8 +118,8 @@ float skinWithoutFissures(const V3& p) {
   float d = ellipsoid(p, {0, 28, -8}, {72, 96, 96}) - hair;
   d = smin(d, ellipsoid(p, {0, -13, 26}, {65, 44, 60}), 24);                                 // midface, cheeks to the zygomas
   d = smin(d, ellipsoid(p, {0, -59, 32}, {55, 43, 50}), 22);                                 // lower face
-  d = smin(d, capsule(s, {46.5f, -70, 0}, {20, -98, 54}, 8, 9), 16);                          // the mandible's lower edge
-  d = smin(d, ellipsoid(p, {0, -94, 64}, {21, 14, 20}), 12);                                 // chin
+  d = smin(d, capsule(s, {46.5f, -70, 0}, {20, -99, 54}, 8, 9), 16);                          // the mandible's lower edge
+  d = smin(d, ellipsoid(p, {0, -95, 64}, {21, 14, 20}), 12);                                 // chin
   d = smin(d, ellipsoid(s, {46, -9, 46}, {22, 17, 22}), 18);                                 // cheekbones
   d = smin(d, ellipsoid(p, {0, 33, 73}, {54, 12, 20}), 14);                                  // brow ridge
   d = smin(d, capsule(p, {0, 24, 80}, {0, -16, 104}, 7.0f, 10.5f), 7);                      // nose bridge to tip
@@ -633,7 +633,7 @@ V3 skinColour(const V3& p, float u, float v) {
   c = c.cwiseProduct(V3(1.0f, 0.96f, 0.95f)) * (1 - 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20})) +
       V3(0.88f, 0.58f, 0.52f) * 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20});
   // Lips.
-  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 5), 2.0f) + std::pow((p.y() - kMouthY) / (p.y() > kMouthY ? 4.0f : 3.0f), 2.0f)) * smoothstep(62, 74, p.z());
+  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 4), 2.0f) + std::pow((p.y() - kMouthY) / (p.y() > kMouthY ? 4.0f : 3.0f), 2.0f)) * smoothstep(62, 74, p.z());
   c = c * (1 - lips) + V3(0.70f, 0.36f, 0.35f) * (0.95f + 0.1f * n2) * lips;
   // Eyebrows: an arch of short dark strokes.
   const float browY = 30.5f + 3.5f * std::sin(std::clamp((ax - 12) / 38, 0.0f, 1.0f) * float(M_PI)) - 0.06f * std::max(0.0f, ax - 40);
@@ -653,9 +653,12 @@ V3 skinColour(const V3& p, float u, float v) {
     c = c * (1 - lash) + V3(0.10f, 0.07f, 0.06f) * lash;
   }
   // Hair on the crown and the back, not on the face or the ears.
-  const float hair = hairCover(p, hairlineAt(p) + 3 * valueNoise(u * 30, v * 30, 5), 4);
-  const float strands = 0.75f + 0.25f * valueNoise(u * 1500, v * 120, 6);
-  c = c * (1 - hair) + V3(0.16f, 0.11f, 0.08f) * strands * hair;
+  // Strands run down the chart (v); across it the noise stays under the
+  // texture's Nyquist rate (1024 texels in u), or it aliases into a ragged
+  // comb at the hairline. The line itself is thinned by the same strands.
+  const float strands = valueNoise(u * 320, v * 40, 6);
+  const float hair = hairCover(p, hairlineAt(p) + 3 * valueNoise(u * 30, v * 30, 5) + 2 * strands, 6);
+  c = c * (1 - hair) + V3(0.16f, 0.11f, 0.08f) * (0.78f + 0.22f * strands) * hair;
   return c;
 }
 
