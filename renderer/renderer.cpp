@@ -271,7 +271,9 @@ struct Renderer::Impl {
   // Hair's strands: combed down and back from the crown, the model's -y
   // and a little -z (models are y up, z forward), made perpendicular to the
   // shading normal: down the sides and the back, front to back over the top.
-  // Zero where the surface faces that way (no lobe there).
+  // Where the normal is that direction's (a point on the crown a little in
+  // front of its top) they fan out from it like a whorl, and at it there is
+  // no lobe.
   Eigen::Vector3f strandAt(const Eigen::Vector3f& normal) const {
     const Eigen::Vector3f t = strandDirection - normal * normal.dot(strandDirection);
     const float len = t.norm();
@@ -296,7 +298,11 @@ struct Renderer::Impl {
         sf.uv = uvAt(i[0]) * w + uvAt(i[1]) * u + uvAt(i[2]) * v;
       }
       sf.material = &mesh.materials[mesh.triangleMaterial[size_t(primID)]];
-      if (!mesh.gloss.empty()) sf.gloss = mesh.gloss[i[0]] * w + mesh.gloss[i[1]] * u + mesh.gloss[i[2]] * v;
+      if (!mesh.gloss.empty()) {
+        // Where the map is constant, exactly that (w + u + v is not exactly 1).
+        const float g0 = mesh.gloss[i[0]], g1 = mesh.gloss[i[1]], g2 = mesh.gloss[i[2]];
+        sf.gloss = g0 == g1 && g1 == g2 ? g0 : g0 * w + g1 * u + g2 * v;
+      }
       if (sf.material->hair) sf.strand = strandAt(sf.normal);
       sf.albedo = mesh.albedo.empty() ? textureLookup(sf.uv.x(), sf.uv.y()) : interp3(mesh.albedo);
       sf.albedo = sf.albedo.cwiseProduct(sf.material->albedoScale);
@@ -857,6 +863,10 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   d.s = settings;
   d.mesh = std::move(head);
   d.props = std::move(props);
+  if (!d.mesh.gloss.empty() && d.mesh.gloss.size() != size_t(d.mesh.vertexCount)) {
+    std::fprintf(stderr, "posetalk: internal error: %zu gloss values for %d vertices\n", d.mesh.gloss.size(), d.mesh.vertexCount);
+    std::abort();
+  }
   for (int k = 0; k < 256; ++k) d.srgbTable[k] = srgbToLinear(float(k) / 255.0f);
   for (const SurfaceMaterial& m : d.mesh.materials) {
     d.highlightCutoff.push_back(std::pow(1e-6f * 8.0f / (m.shininess + 8.0f), 1.0f / std::max(1.0f, m.shininess)));

@@ -7,8 +7,8 @@
 // Shading: smooth normals interpolated from per-frame vertex normals;
 // per-vertex albedo or a UV texture; per material (skin, eyes, teeth, mouth
 // interior, hair ...) a diffuse lobe, Lambert or with a subsurface-like
-// falloff per channel, and a Blinn-Phong highlight, or for hair two
-// Kajiya-Kay lobes along the strands.
+// falloff per channel, and a Blinn-Phong highlight scaled by an optional
+// per-vertex gloss map, or for hair two Kajiya-Kay lobes along the strands.
 //
 // Deterministic: pixel samples come from a hash (sampling.h); tiles are
 // shaded independently, so the image is the same bytes for any thread count.

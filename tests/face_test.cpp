@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <map>
 #include <cstring>
@@ -345,7 +346,10 @@ TEST(BuiltinHead, IsAClosedTexturedHeadWithTheModesSpeechNeeds) {
   EXPECT_EQ(m.uvs.size(), size_t(m.vertexCount()) * 2);
   for (const char* r : {"lower_face", "lips", "eyes", "mouth_interior"}) EXPECT_GT(m.regions[r].size(), 100u) << r;
   // Closed: every edge is shared by exactly two triangles (the skin with its
-  // mouth pocket, and each eyeball) once the UV seam's twin vertices are welded.
+  // mouth pocket, and each eyeball) once the UV seam's twin vertices are
+  // welded; the ears are sheets, open along their (buried) borders only.
+  EXPECT_GT(m.regions["ears"].size(), 500u);
+  const std::set<uint32_t> ears(m.regions["ears"].begin(), m.regions["ears"].end());
   std::map<std::tuple<float, float, float>, uint32_t> weld;
   std::vector<uint32_t> id(size_t(m.vertexCount()));
   for (int i = 0; i < m.vertexCount(); ++i) {
@@ -362,9 +366,15 @@ TEST(BuiltinHead, IsAClosedTexturedHeadWithTheModesSpeechNeeds) {
     }
     for (int k = 0; k < 3; ++k) edges[{std::min(v[k], v[(k + 1) % 3]), std::max(v[k], v[(k + 1) % 3])}]++;
   }
-  size_t open = 0;
-  for (auto& [e, count] : edges) open += count != 2;
+  size_t open = 0, earBorder = 0;
+  for (auto& [e, count] : edges) {
+    const bool ear = ears.count(e.first) > 0;
+    EXPECT_EQ(ear, ears.count(e.second) > 0) << "an edge from an ear to the skin";
+    (ear ? earBorder : open) += count != 2;
+  }
   EXPECT_LT(double(open), 0.01 * double(edges.size())) << open << " edges not shared by two triangles";
+  EXPECT_GT(earBorder, 0u);
+  EXPECT_LT(earBorder, 400u) << "the ears' sheets should be open along their borders only";
   // jawOpen parts the lips: the lower lip moves down, the upper lip stays.
   const auto jaw = std::find(m.expressionNames.begin(), m.expressionNames.end(), "jawOpen") - m.expressionNames.begin();
   ASSERT_LT(jaw, m.expressionCount());
@@ -388,6 +398,9 @@ TEST(BuiltinHead, IsBitIdenticalEveryRun) {
   EXPECT_TRUE(a.expressionBasis == b.expressionBasis);
   EXPECT_EQ(a.texture, b.texture);
   EXPECT_EQ(a.triangles, b.triangles);
+  EXPECT_EQ(a.uvs, b.uvs);
+  EXPECT_EQ(a.gloss, b.gloss);
+  EXPECT_EQ(a.materials, b.materials);
 }
 
 }  // namespace

@@ -209,7 +209,7 @@ TEST(Renderer, TheGlossMapScalesTheHighlight) {
   float peak = 0;
   for (size_t i = 0; i < plain.rgb.size(); ++i) {
     peak = std::max(peak, plain.rgb[i]);
-    EXPECT_NEAR(glossy.rgb[i], 2 * plain.rgb[i], 1e-6f) << i;
+    EXPECT_EQ(glossy.rgb[i], 2 * plain.rgb[i]) << i;
   }
   EXPECT_GT(peak, 0.01f);
 }

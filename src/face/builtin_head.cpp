@@ -55,12 +55,13 @@ float hairlineAt(const V3& p) {
   const float around = std::atan2(std::abs(p.x()), p.z()) * 180 / float(M_PI);  // 0 ahead, 90 at the ears
   return 86 - 30 * smoothstep(25, 70, around) - 30 * smoothstep(70, 95, around);
 }
-// 0 where the skin is bare .. 1 in the hair, ramping over `ramp` mm above the hairline.
-float hairCover(const V3& p, float hairline, float ramp) {
-  float hair = smoothstep(hairline - 4, hairline + ramp, p.y());
+// 0 where the skin is bare .. 1 in the hair, ramping over `ramp` mm above the
+// hairline; `inset` mm moves every edge further into the hair.
+float hairCover(const V3& p, float hairline, float ramp, float inset = 0) {
+  float hair = smoothstep(hairline - 4 + inset, hairline + ramp + inset, p.y());
   // The back, down to the nape; its edge behind the ears slants back as it goes down.
-  const float back = -28 - 0.6f * std::max(0.0f, -5 - p.y());
-  hair = std::max(hair, smoothstep(back, back - 16, p.z()) * smoothstep(-55, -55 + ramp + 8, p.y()));
+  const float back = -28 - 0.6f * std::max(0.0f, -5 - p.y()) - inset;
+  hair = std::max(hair, smoothstep(back, back - 16, p.z()) * smoothstep(-55 + inset, -55 + ramp + 8 + inset, p.y()));
   return hair * (1 - smoothstep(0.3f, 0.6f, gauss(mirrorX(p), kEarCentre, {12, 32, 20})));
 }
 
@@ -100,13 +101,15 @@ constexpr float kMouthHalfWidth = 28.5f;
 
 // The lips: deep ellipsoids on the dental arch, their corners meeting the
 // face; where they stand out of it is the vermilion (skinColour reds it).
-float upperLip(const V3& p) { return ellipsoid(p, {0, kMouthY + 2.0f, 74}, {kMouthHalfWidth + 1, 2.0f, 19}); }
-float lowerLip(const V3& p) { return ellipsoid(p, {0, kMouthY - 2.5f, 72}, {kMouthHalfWidth - 1, 2.5f, 18}); }
+// They meet at the stomion.
+constexpr float kUpperLipY = kMouthY + 2.0f, kLowerLipY = kMouthY - 2.5f;
+float upperLip(const V3& p) { return ellipsoid(p, {0, kUpperLipY, 74}, {kMouthHalfWidth + 1, 2.0f, 19}); }
+float lowerLip(const V3& p) { return ellipsoid(p, {0, kLowerLipY, 72}, {kMouthHalfWidth - 1, 2.5f, 18}); }
 
 // The skin as a smooth union of simple solids (mm: x to the subject's left,
 // y up, z forward; the pupils at y = 12). The proportions follow adult norms
 // (docs/look-development.md cites them): the stomion 62 mm below the pupils
-// and the chin's underside 56 mm below that, a face that narrows from
+// and the chin's underside 59 mm below that, a face that narrows from
 // the zygomas (midface) to the jaw's angles and the chin, and a neck that
 // leans forward, narrower than the jaw, so the jaw's line casts a shadow
 // (a landmark detector finds a turned face by that line).
@@ -235,8 +238,9 @@ V3 direction(float theta, float phi) {
 }
 
 // UV charts: the skin grid takes v in [0.3, 1]; the mouth pocket v in [0.2, 0.3);
-// the eyes a disc in the square [0, 0.2)^2; the ears v in [0, 0.2), the left
-// u in [0.2, 0.6), the right u in [0.6, 1).
+// the eyes a disc in the square [0, 0.2)^2; the ears v in [0, 0.2], the left
+// u in [0.2, 0.6], the right u in [0.6, 1] (their charts' last rows and
+// columns lie in the rim buried in the head, so sharing an edge is unseen).
 constexpr float kSkinV0 = 0.3f, kPocketV0 = 0.2f;
 constexpr int kEarRows = 44, kEarColumns = 24;
 // A point of an ear's chart in its frame: y, z over the outline's box and a bit past it.
@@ -267,7 +271,7 @@ Layout buildLayout() {
 
   // The skin's points, row by row: each found on its own (in parallel), so
   // the same bits on any number of threads.
-  std::vector<V3> skinPoints(size_t(kRows + 1) * size_t(kColumns + 1));
+  std::vector<V3> skinPoints(size_t(kRows + 1) * size_t(kColumns + 1), V3::Zero());  // rows 0 and kRows: the poles, unused
   tbb::parallel_for(size_t(kColumns + 1), skinPoints.size() - size_t(kColumns + 1), [&](size_t k) {
     const size_t row = k / size_t(kColumns + 1), j = k % size_t(kColumns + 1);
     skinPoints[k] = projectToSurface(skin, kStarCentre, direction(theta[row], phiAt(float(j) / kColumns)));
@@ -334,7 +338,7 @@ Layout buildLayout() {
     if (!inPocket) {
       // Hair where it surely grows: past the texture's ragged hairline.
       const V3 centre = (L.rest[size_t(a)] + L.rest[size_t(b)] + L.rest[size_t(c)]) / 3;
-      return hairCover(centre, hairlineAt(centre) + 6, 4) > 0.5f ? FaceMaterial::kHair : FaceMaterial::kSkin;
+      return hairCover(centre, hairlineAt(centre), 4, 6) > 0.5f ? FaceMaterial::kHair : FaceMaterial::kSkin;
     }
     return (f > 0.1f && f < 0.35f) || (f > 0.72f && f < 0.92f) ? FaceMaterial::kTeeth : FaceMaterial::kMouthInterior;
   };
@@ -492,8 +496,8 @@ std::vector<NamedField> identityFields() {
       {"nose_tip_lift", translate({0, -17, 104}, {10, 8, 10}, {0, 3, 0})},
       {"cheek_fullness", push({45, -25, 48}, {20, 20, 20}, 4)},
       {"brow_ridge", push({0, 32, 72}, {45, 8, 12}, 3)},
-      {"upper_lip_thickness", push({0, kMouthY + 3.5f, 88}, {20, 4, 8}, 2)},
-      {"lower_lip_thickness", push({0, kMouthY - 4.0f, 86}, {20, 5, 8}, 2)},
+      {"upper_lip_thickness", push({0, kUpperLipY, 88}, {20, 4, 8}, 2)},
+      {"lower_lip_thickness", push({0, kLowerLipY, 86}, {20, 5, 8}, 2)},
       {"chin_protrusion", translate({0, -88, 58}, {25, 18, 20}, {0, 0, 5})},
       {"chin_width", scale({0, -88, 52}, {30, 20, 25}, {0.15f, 0, 0})},
       {"forehead_height", translate({0, 70, 48}, {60, 25, 50}, {0, 5, 0})},
@@ -752,14 +756,19 @@ MorphableModel makeBuiltinHead() {
 
   // The gloss map: skin shines more where it is oilier and stretched over
   // bone (the forehead, the nose's ridge and tip, the chin: the T-zone) and
-  // where it is wet (the lips), less on the cheeks.
+  // where it is wet (the lips), less on the cheeks and the ears. The zones
+  // are weighted over the face's plane, on the surface facing forward.
   m.gloss.assign(n, 1.0f);
+  auto zone = [](const V3& p, float x0, float y0, float sx, float sy) {
+    return std::exp(-0.5f * ((p.x() - x0) * (p.x() - x0) / (sx * sx) + (p.y() - y0) * (p.y() - y0) / (sy * sy)));
+  };
   for (size_t i = 0; i < n; ++i) {
+    const V3& p = layout.rest[i];
     if (layout.part[i] == Part::kEar) m.gloss[i] = 0.75f;
     if (layout.part[i] != Part::kSkinUpper && layout.part[i] != Part::kSkinLower) continue;
-    const V3& p = layout.rest[i];
-    const float tZone = 0.8f * gauss(p, {0, 48, 78}, {28, 16, 22}) + 1.0f * gauss(p, {0, -4, 100}, {9, 20, 12}) +
-                        0.4f * gauss(p, {0, -92, 66}, {14, 10, 14});
+    const float front = smoothstep(45, 70, p.z());
+    const float nose = std::exp(-0.5f * std::pow(std::max(0.0f, capsule(p, {0, 24, 80}, {0, -16, 104}, 7.0f, 10.5f)) / 3.0f, 2.0f));
+    const float tZone = 0.8f * zone(p, 0, 48, 28, 16) * front + 1.0f * nose * smoothstep(-24, -14, p.y()) + 0.4f * zone(p, 0, -96, 14, 9) * front;
     m.gloss[i] = std::min(2.5f, 0.75f + tZone + 0.9f * lipWeight(p));
   }
 
@@ -779,7 +788,10 @@ MorphableModel makeBuiltinHead() {
       m.regions["eyes"].push_back(id);
       continue;
     }
-    if (part == Part::kEar) continue;
+    if (part == Part::kEar) {
+      m.regions["ears"].push_back(id);
+      continue;
+    }
     if (part == Part::kPocket) {
       m.regions["mouth_interior"].push_back(id);
       m.regions["lower_face"].push_back(id);

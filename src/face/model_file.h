@@ -7,7 +7,9 @@
 //   u64 FNV-1a hash of everything before it.
 // The JSON records the format version, names, sizes and provenance
 // ("source"); a file from another version, truncated or altered, is an Error
-// naming the file and what is wrong.
+// naming the file and what is wrong. Arrays a reader does not know are
+// skipped and arrays a file lacks are empty, so an optional array (the
+// per-vertex "gloss") needs no new version: older files load without it.
 #pragma once
 
 #include <string>
