@@ -22,7 +22,7 @@ RenderMesh renderMeshFor(const MorphableModel& model) {
   mesh.materials[size_t(FaceMaterial::kIris)] = {Eigen::Vector3f::Ones(), 0.45f, 400.0f};
   mesh.materials[size_t(FaceMaterial::kTeeth)] = {Eigen::Vector3f::Ones(), 0.12f, 40.0f};
   mesh.materials[size_t(FaceMaterial::kMouthInterior)] = {Eigen::Vector3f::Constant(0.7f), 0.02f, 10.0f};
-  mesh.materials[size_t(FaceMaterial::kHair)] = {Eigen::Vector3f::Ones(), 0.03f, 40.0f, Eigen::Vector3f::Ones(), true, 0.1f};
+  mesh.materials[size_t(FaceMaterial::kHair)] = {Eigen::Vector3f::Ones(), 0.015f, 30.0f, Eigen::Vector3f::Ones(), true, 0.1f};
   mesh.triangleMaterial.reserve(model.materials.size());
   for (FaceMaterial m : model.materials) mesh.triangleMaterial.push_back(uint16_t(m));
   if (!model.texture.empty()) {
