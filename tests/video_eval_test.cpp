@@ -211,16 +211,20 @@ TEST(VideoEval, TemplateMatchesTheBuiltinHead) {
 
 // --- A head's proportions (eval head) -----------------------------------------
 
-// The built-in head's frontal landmarks: its proportions are a face's, and
-// the aligned distance ignores where the face is, how big and how turned in
-// the image, but not a change of shape (the jaw widened).
-TEST(FaceProportions, MeasuresShapeNotPlacement) {
+// dlib's landmarks on the built-in head's neutral frontal render (512x512).
+FaceLandmarker::Result builtinFrontalLandmarks() {
   HeadVideo& head = builtinHead512();
   const Eigen::VectorXf identity = Eigen::VectorXf::Zero(head.model().identityCount());
   const Eigen::VectorXf expression = Eigen::VectorXf::Zero(head.model().expressionCount());
   const PinholeCamera& camera = head.scene().render.camera;
-  const FaceLandmarker::Result face =
-      landmarker().findRgb(head.renderRgb8(0, head.restPose(), identity, expression), camera.width, camera.height);
+  return landmarker().findRgb(head.renderRgb8(0, head.restPose(), identity, expression), camera.width, camera.height);
+}
+
+// The built-in head's frontal landmarks: its proportions are a face's, and
+// the aligned distance ignores where the face is, how big and how turned in
+// the image, but not a change of shape (the jaw widened).
+TEST(FaceProportions, MeasuresShapeNotPlacement) {
+  const FaceLandmarker::Result face = builtinFrontalLandmarks();
   ASSERT_TRUE(face.hasLandmarks);
   const FaceProportions p = faceProportions(face.points);
   EXPECT_GT(p.interocular, 40.0f);
@@ -267,12 +271,7 @@ TEST(FaceProportions, MeasuresShapeNotPlacement) {
 // averaged, in the eyes' centres' distance). A change to the head that
 // breaks this should say so.
 TEST(FaceProportions, TheBuiltinHeadIsWithinFivePercentOfTheAdultNorms) {
-  HeadVideo& head = builtinHead512();
-  const Eigen::VectorXf identity = Eigen::VectorXf::Zero(head.model().identityCount());
-  const Eigen::VectorXf expression = Eigen::VectorXf::Zero(head.model().expressionCount());
-  const PinholeCamera& camera = head.scene().render.camera;
-  const FaceLandmarker::Result face =
-      landmarker().findRgb(head.renderRgb8(0, head.restPose(), identity, expression), camera.width, camera.height);
+  const FaceLandmarker::Result face = builtinFrontalLandmarks();
   ASSERT_TRUE(face.hasLandmarks);
   const FaceProportions p = faceProportions(face.points);
   struct Norm {
