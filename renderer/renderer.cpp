@@ -93,6 +93,7 @@ struct Renderer::Impl {
   // Per material: below this n.h the Blinn-Phong lobe is under 1e-6 of its
   // strength, so the (costly) pow is skipped there -- most of a head's pixels.
   std::vector<float> highlightCutoff;
+  std::vector<uint8_t> scatters;  // per material: scatter is not Lambert's (1, 1, 1)
   std::vector<StaticMesh> props;
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
@@ -797,7 +798,7 @@ struct Renderer::Impl {
               difR[l] = difG[l] = difB[l] = nl[l];
               if (!lit[l]) continue;
               const SurfaceMaterial* mat = surf[l].material;
-              if (mat->scatter != Eigen::Vector3f::Ones()) {
+              if (mat != &kPropMaterial && scatters[size_t(mat - mesh.materials.data())]) {
                 const Eigen::Vector3f& sc = mat->scatter;
                 const float x = nl[l];
                 difR[l] = x / (sc.x() + (1 - sc.x()) * x), difG[l] = x / (sc.y() + (1 - sc.y()) * x), difB[l] = x / (sc.z() + (1 - sc.z()) * x);
@@ -870,6 +871,7 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   for (int k = 0; k < 256; ++k) d.srgbTable[k] = srgbToLinear(float(k) / 255.0f);
   for (const SurfaceMaterial& m : d.mesh.materials) {
     d.highlightCutoff.push_back(std::pow(1e-6f * 8.0f / (m.shininess + 8.0f), 1.0f / std::max(1.0f, m.shininess)));
+    d.scatters.push_back(m.scatter != Eigen::Vector3f::Ones());
   }
   const int threads = settings.threads > 0 ? settings.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   // No more workers than cores: TBB would not give them (it keeps to one
