@@ -261,6 +261,7 @@ struct Renderer::Impl {
 
   struct Surface {
     Eigen::Vector3f position, normal, albedo;
+    Eigen::Vector3f origin;           // where secondary rays start (see surfaceAt)
     Eigen::Vector3f strand{0, 0, 0};  // hair: the strands' direction, across the normal
     float gloss = 1;                  // the mesh's gloss map here
     Eigen::Vector2f uv{0, 0};
@@ -314,7 +315,25 @@ struct Renderer::Impl {
       sf.albedo = props[p].albedo;
       sf.material = &kPropMaterial;
     }
-    if (sf.normal.dot(dir) > 0) sf.normal = -sf.normal;  // seen from behind (mouth walls)
+    const bool behind = sf.normal.dot(dir) > 0;
+    if (behind) sf.normal = -sf.normal;  // seen from behind (mouth walls)
+    sf.origin = sf.position;
+    if (geomID == headId) {
+      // Secondary rays start on the smooth surface the vertex normals
+      // describe, not on the flat triangle (Hanika, "Hacking the shadow
+      // terminator", Ray Tracing Gems II ch. 4): from the flat one, a point
+      // lit by its shading normal can be shadowed by its own neighbours,
+      // and a curved part of a coarse mesh gets stair-stepped dark lines.
+      const uint32_t* i = &mesh.triangles[3 * size_t(primID)];
+      const float u = rh.hit.u[l], v = rh.hit.v[l], weight[3] = {1.0f - u - v, u, v};
+      Eigen::Vector3f lift = Eigen::Vector3f::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3f n = Eigen::Map<const Eigen::Vector3f>(&normals[3 * i[k]]) * (behind ? -1.0f : 1.0f);
+        const float below = (sf.position - Eigen::Map<const Eigen::Vector3f>(&positions[3 * i[k]])).dot(n);
+        if (below < 0) lift -= n * (below * weight[k]);
+      }
+      sf.origin += lift;
+    }
     return sf;
   }
 
@@ -357,7 +376,7 @@ struct Renderer::Impl {
       count += on;
       valid[l] = on ? -1 : 0;
       const int src = on ? l : first;  // an inactive lane: valid data Embree does not use
-      const Eigen::Vector3f& o = surf[src].position;
+      const Eigen::Vector3f& o = surf[src].origin;
       const Eigen::Vector3f& d = dir[src];
       r.org_x[l] = o.x(), r.org_y[l] = o.y(), r.org_z[l] = o.z();
       r.dir_x[l] = d.x(), r.dir_y[l] = d.y(), r.dir_z[l] = d.z();

@@ -50,6 +50,7 @@ target_link_libraries(vid2vid_test PRIVATE posetalk_vid2vid ${TORCH_LIBRARIES})
 target_compile_definitions(vid2vid_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 posetalk_test(video_eval_test video_eval_test.cpp)
 target_link_libraries(video_eval_test PRIVATE posetalk_video_eval)
+target_compile_definitions(video_eval_test PRIVATE POSETALK_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Exports and glTF avatars in (docs/exports.md): read back with tinygltf, judged by the Khronos
 # glTF-Validator (node + npm's gltf-validator, from scripts/install-deps.sh).
 posetalk_test(export_test export_test.cpp avatar_test.cpp)

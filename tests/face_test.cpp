@@ -347,9 +347,12 @@ TEST(BuiltinHead, IsAClosedTexturedHeadWithTheModesSpeechNeeds) {
   for (const char* r : {"lower_face", "lips", "eyes", "mouth_interior"}) EXPECT_GT(m.regions[r].size(), 100u) << r;
   // Closed: every edge is shared by exactly two triangles (the skin with its
   // mouth pocket, and each eyeball) once the UV seam's twin vertices are
-  // welded; the ears are sheets, open along their (buried) borders only.
+  // welded; the ears are sheets, open along their (buried) borders only,
+  // and the lashes are blades (each an open strip of its own).
   EXPECT_GT(m.regions["ears"].size(), 500u);
+  EXPECT_GT(m.regions["lashes"].size(), 100u);
   const std::set<uint32_t> ears(m.regions["ears"].begin(), m.regions["ears"].end());
+  const std::set<uint32_t> lashes(m.regions["lashes"].begin(), m.regions["lashes"].end());
   std::map<std::tuple<float, float, float>, uint32_t> weld;
   std::vector<uint32_t> id(size_t(m.vertexCount()));
   for (int i = 0; i < m.vertexCount(); ++i) {
@@ -366,12 +369,19 @@ TEST(BuiltinHead, IsAClosedTexturedHeadWithTheModesSpeechNeeds) {
     }
     for (int k = 0; k < 3; ++k) edges[{std::min(v[k], v[(k + 1) % 3]), std::max(v[k], v[(k + 1) % 3])}]++;
   }
-  size_t open = 0, earBorder = 0;
+  size_t open = 0, earBorder = 0, lashEdges = 0;
   for (auto& [e, count] : edges) {
-    const bool ear = ears.count(e.first) > 0;
+    const bool ear = ears.count(e.first) > 0, lash = lashes.count(e.first) > 0;
     EXPECT_EQ(ear, ears.count(e.second) > 0) << "an edge from an ear to the skin";
+    EXPECT_EQ(lash, lashes.count(e.second) > 0) << "an edge from a lash to the skin";
+    if (lash) {
+      EXPECT_LE(count, 2) << "a lash's edge shared by more than two triangles";
+      ++lashEdges;
+      continue;
+    }
     (ear ? earBorder : open) += count != 2;
   }
+  EXPECT_GT(lashEdges, 0u);
   EXPECT_LT(double(open), 0.01 * double(edges.size())) << open << " edges not shared by two triangles";
   EXPECT_GT(earBorder, 0u);
   EXPECT_LT(earBorder, 400u) << "the ears' sheets should be open along their borders only";
@@ -389,6 +399,28 @@ TEST(BuiltinHead, IsAClosedTexturedHeadWithTheModesSpeechNeeds) {
   ASSERT_GT(nUpper, 10);
   EXPECT_LT(lower / nLower, -5.0);          // mm down
   EXPECT_GT(upper / nUpper, -0.5);          // the upper lip stays
+}
+
+// The lashes grow from the upper lids' margins and go with the lid: a
+// blink carries one eye's lashes down and leaves the other's.
+TEST(BuiltinHead, TheLashesGoWithTheirLidWhenItBlinks) {
+  const MorphableModel m = makeBuiltinHead();
+  const auto blink = std::find(m.expressionNames.begin(), m.expressionNames.end(), "eyeBlink_L") - m.expressionNames.begin();
+  ASSERT_LT(blink, m.expressionCount());
+  double leftDown = 0, rightMoved = 0;
+  int left = 0, right = 0;
+  for (uint32_t v : m.regions.at("lashes")) {
+    const float x = m.mean[3 * v], y = m.mean[3 * v + 1], z = m.mean[3 * v + 2];
+    EXPECT_GT(y, 10.0f) << "a lash below the pupils";  // the pupils are at y = 12
+    EXPECT_GT(z, 60.0f) << "a lash behind the face";
+    EXPECT_LT(std::abs(std::abs(x) - 31.0f), 20.0f) << "a lash away from the eyes";
+    if (x > 0) leftDown += m.expressionBasis(3 * v + 1, blink), ++left;
+    else rightMoved = std::max(rightMoved, double(m.expressionBasis.col(blink).segment<3>(3 * v).norm())), ++right;
+  }
+  ASSERT_EQ(left, right) << "the two eyes' lashes should mirror each other";
+  ASSERT_GT(left, 50);
+  EXPECT_LT(leftDown / left, -1.0) << "the left lid's blink should carry its lashes down (mm)";
+  EXPECT_EQ(rightMoved, 0.0);
 }
 
 TEST(BuiltinHead, IsBitIdenticalEveryRun) {

@@ -145,6 +145,51 @@ TEST(Renderer, ShadowsDarkenWhatTheyShouldOnly) {
   EXPECT_GT(darker, 1.0) << "the occluder's shadow should darken the sphere";
 }
 
+// A coarse mesh's triangles cut inside the smooth surface its vertex normals
+// describe. A shadow ray from the flat triangle can meet the neighbouring
+// triangles, so points the shading calls lit came out shadowed in
+// stair-stepped bands near the terminator; rays leave from the smooth
+// surface instead (Hanika's offset), and shadows on a convex coarse sphere
+// are where its own curve puts them: nowhere on the lit side.
+TEST(Renderer, ACoarseMeshDoesNotShadowItsOwnLitSide) {
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(96);
+  s.sh = {};
+  DirectionalLight key;
+  key.direction = Eigen::Vector3f(-1, 0.3f, 0.25f).normalized();  // grazing: the terminator crosses the view
+  s.lights = {key};
+  Framebuffer f[2];
+  for (int shadows = 0; shadows < 2; ++shadows) {
+    s.lights[0].shadows = shadows == 1;
+    RenderMesh mesh = sphereMesh(7, 10, pos, 100);  // 36 degrees a segment
+    mesh.materials[0].specular = 0;
+    Renderer r(s, std::move(mesh), {});
+    r.setHead(pos.data(), poseToTransform(at(800)));
+    r.render(0, f[shadows]);
+  }
+  float peak = 0;
+  for (float v : f[0].rgb) peak = std::max(peak, v);
+  // Inside the outline (3 pixels in): at the silhouette a camera ray meets
+  // a facet edge-on, where neither start point helps.
+  const int n = 96;
+  auto inside = [&](int x, int y) {
+    for (int dy = -3; dy <= 3; ++dy)
+      for (int dx = -3; dx <= 3; ++dx)
+        if (x + dx < 0 || y + dy < 0 || x + dx >= n || y + dy >= n || f[0].alpha[size_t((y + dy) * n + x + dx)] < 1) return false;
+    return true;
+  };
+  int lit = 0, selfShadowed = 0;
+  for (int y = 0; y < n; ++y) {
+    for (int x = 0; x < n; ++x) {
+      const size_t p = size_t(y * n + x);
+      if (!inside(x, y) || f[0].rgb[3 * p + 1] < 0.05f * peak) continue;
+      ++lit;
+      selfShadowed += f[1].rgb[3 * p + 1] < 0.9f * f[0].rgb[3 * p + 1];
+    }
+  }
+  ASSERT_GT(lit, 500);
+  EXPECT_EQ(selfShadowed, 0) << "of " << lit << " lit pixels";
+}
 
 // One sphere at 800 mm lit by one light (no environment), material `m`.
 Framebuffer renderLitSphere(const SurfaceMaterial& m, const Eigen::Vector3f& lightDirection, float albedo) {

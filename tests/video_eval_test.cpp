@@ -16,6 +16,8 @@
 #include "src/eval/face_proportions.h"
 #include "src/eval/video_eval.h"
 #include "src/face/head_pose.h"
+#include "src/face/ict_importer.h"
+#include "src/face/model_file.h"
 #include "src/video/av_sync.h"
 #include "src/video/mp4_writer.h"
 #include "src/video/video_reader.h"
@@ -283,6 +285,32 @@ TEST(FaceProportions, TheBuiltinHeadIsWithinFivePercentOfTheAdultNorms) {
     EXPECT_NEAR(n.measured / n.facialNorms3d, 1.0f, 0.05f) << n.what << " " << n.measured << ", the 3D Facial Norms " << n.facialNorms3d;
     EXPECT_NEAR(n.measured / n.farkas, 1.0f, 0.05f) << n.what << " " << n.measured << ", Farkas " << n.farkas;
   }
+}
+
+// Issue 17's floor beside the norms: the built-in neutral face's 68 points
+// lie within 0.03 interocular distances, on average, of the ICT-FaceKit
+// neutral's (a scanned average face) rendered alike, after the similarity
+// alignment `eval head --reference` does. (0.063 when the issue was filed.)
+TEST(FaceProportions, TheBuiltinHeadsLandmarksAreWithinAThirtiethOfTheIctNeutrals) {
+  POSETALK_NEED_ICT_FACEKIT(folder, POSETALK_SOURCE_DIR);
+  test::ScratchDir scratch;
+  const std::string model = scratch / "ict.ptm";
+  saveModel(importIctFaceKit(folder), model);
+  HeadVideoOptions o;
+  o.overrides = {"camera.width=512", "camera.height=512"};
+  o.model = model;
+  HeadVideo ict(o);
+  const PinholeCamera& camera = ict.scene().render.camera;
+  const Eigen::VectorXf identity = Eigen::VectorXf::Zero(ict.model().identityCount());
+  const Eigen::VectorXf expression = Eigen::VectorXf::Zero(ict.model().expressionCount());
+  const FaceLandmarker::Result reference =
+      landmarker().findRgb(ict.renderRgb8(0, ict.restPose(), identity, expression), camera.width, camera.height);
+  const FaceLandmarker::Result face = builtinFrontalLandmarks();
+  ASSERT_TRUE(reference.hasLandmarks);
+  ASSERT_TRUE(face.hasLandmarks);
+  const LandmarkDistance d = alignedLandmarkDistance(face.points, reference.points);
+  EXPECT_LT(d.all, 0.03f) << "jaw " << d.jaw << ", brows " << d.brows << ", nose " << d.nose << ", eyes " << d.eyes
+                          << ", mouth " << d.mouth;
 }
 
 // --- Videos -----------------------------------------------------------------

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <vector>
 
 #include "src/core/error.h"
 
@@ -96,15 +97,21 @@ float earHeight(float y, float z) {
 
 constexpr float kEyeRadius = 12.0f;
 // The lips meet along this height at the front; the mouth is this wide.
-constexpr float kMouthY = -50.0f;
-constexpr float kMouthHalfWidth = 28.5f;
+const float kMouthY = -51.58f;
+const float kMouthHalfWidth = 28.99f;
 
 // The lips: deep ellipsoids on the dental arch, their corners meeting the
 // face; where they stand out of it is the vermilion (skinColour reds it).
 // They meet at the stomion.
-constexpr float kUpperLipY = kMouthY + 2.0f, kLowerLipY = kMouthY - 2.5f;
-float upperLip(const V3& p) { return ellipsoid(p, {0, kUpperLipY, 74}, {kMouthHalfWidth + 1, 2.0f, 19}); }
-float lowerLip(const V3& p) { return ellipsoid(p, {0, kLowerLipY, 72}, {kMouthHalfWidth - 1, 2.5f, 18}); }
+const float kUpperLipY = kMouthY + 3.02f, kLowerLipY = kMouthY - 2.09f;
+float lipDrop(const V3& p) { return 1.11f * std::min(1.0f, (p.x() / kMouthHalfWidth) * (p.x() / kMouthHalfWidth)); }
+float upperLip(const V3& p) { return ellipsoid(p + V3(0, lipDrop(p), 0), {0, kUpperLipY, 74.02f}, {kMouthHalfWidth + 1, 2.3f, 18.98f}); }
+float lowerLip(const V3& p) { return ellipsoid(p + V3(0, lipDrop(p), 0), {0, kLowerLipY, 73.76f}, {kMouthHalfWidth - 1, 1.95f, 16.24f}); }
+
+// The brows' line: its height (mm) at a distance ax from the midline.
+float browY(float ax) {
+  return 29.66f + 3.5f * std::sin(std::clamp((ax - 12) / 38, 0.0f, 1.0f) * float(M_PI)) - 0.06f * std::max(0.0f, ax - 40);
+}
 
 // The skin as a smooth union of simple solids (mm: x to the subject's left,
 // y up, z forward; the pupils at y = 12). The proportions follow adult norms
@@ -118,25 +125,28 @@ float skinWithoutFissures(const V3& p) {
   // The cranium, and over it the hair where it grows: a shell 9 mm thick on
   // the crown, 5 at the sides and the back, thinning to nothing at its line.
   const float hair = (5 + 4 * smoothstep(20, 100, p.y())) * hairCover(p, hairlineAt(p), 22);
-  float d = ellipsoid(p, {0, 28, -8}, {72, 96, 96}) - hair;
-  d = smin(d, ellipsoid(p, {0, -13, 26}, {65, 44, 60}), 24);                                 // midface, cheeks to the zygomas
-  d = smin(d, ellipsoid(p, {0, -59, 32}, {55, 43, 50}), 22);                                 // lower face
-  d = smin(d, capsule(s, {46.5f, -70, 0}, {20, -99, 54}, 8, 9), 16);                          // the mandible's lower edge
-  d = smin(d, ellipsoid(p, {0, -95, 64}, {21, 14, 20}), 12);                                 // chin
-  d = smin(d, ellipsoid(s, {46, -9, 46}, {22, 17, 22}), 18);                                 // cheekbones
-  d = smin(d, ellipsoid(p, {0, 33, 73}, {54, 12, 20}), 14);                                  // brow ridge
-  d = smin(d, capsule(p, {0, 24, 80}, {0, -16, 104}, 7.0f, 10.5f), 7);                      // nose bridge to tip
-  d = smin(d, ellipsoid(s, {12, -22, 90}, {9, 7.5f, 9}), 5);                                // nostril wings
-  d = smin(d, std::min(upperLip(p), lowerLip(p)), 5);
+  float d = ellipsoid(p, {0, 28, -8}, {71.05f, 96, 96}) - hair;
+  d = smin(d, ellipsoid(p, {0, -13, 26}, {66.85f, 43.8f, 60}), 24);                                 // midface, cheeks to the zygomas
+  d = smin(d, ellipsoid(p, {0, -56.37f, 31.47f}, {60.03f, 45.76f, 50}), 22);                                 // lower face
+  d = smin(d, capsule(s, {46.31f, -70.6f, 0}, {19.97f, -97, 54}, 8, 9), 16);                          // the mandible's lower edge
+  d = smin(d, ellipsoid(p, {0, -93.29f, 65.11f}, {21.64f, 12.25f, 21.04f}), 12);                                 // chin
+  d = smin(d, ellipsoid(s, {46.17f, -9.62f, 46}, {20.39f, 17, 22}), 18);                                 // cheekbones
+  d = smin(d, ellipsoid(p, {0, 33.39f, 71.64f}, {54, 10.86f, 20}), 14);                                  // brow ridge
+  d = smin(d, capsule(p, {0, 25.74f, 80}, {0, -15.62f, 104}, 7.0f, 10.5f), 7);                      // nose bridge to tip
+  d = smin(d, ellipsoid(s, {12, -22.09f, 90}, {9, 7.5f, 9}), 5);                                // nostril wings
+  d = smin(d, ellipsoid(p, {0, kMouthY + 0.87f, 55.09f}, {28.81f, 22.16f, 33}), 10);  // the muzzle: the teeth's arch under the lips
+  d = smin(d, smin(upperLip(p), lowerLip(p), 1.0f), 5.19f);
   d = smin(d, capsule(p, {0, -70, -8}, {0, -235, -48}, 43, 56), 18);                         // neck, leaning forward
-  return d;
+  // The brows' hair stands 0.7 mm off the skin, soft-edged past the painted strokes.
+  const float ax = s.x();
+  return d - 0.7f * smoothstep(4.5f, 1.0f, std::abs(p.y() - browY(ax))) * smoothstep(9, 15, ax) * smoothstep(55, 47, ax) * smoothstep(50, 65, p.z());
 }
 
 // Where the left eyeball sits: its front 1.5 mm behind where the skin would
 // be without the eyes, so the lids can wrap it and close over it.
 V3 eyeCentreAt() {
   float z = 150;
-  const V3 xy(31.5f, 12.0f, 0);
+  const V3 xy(31.54f, 13.25f, 0);
   for (int i = 0; i < 2000 && skinWithoutFissures(V3(xy.x(), xy.y(), z)) > 0; ++i) z -= 0.1f;
   return {xy.x(), xy.y(), z - 1.5f - kEyeRadius};
 }
@@ -212,14 +222,14 @@ constexpr int kPocketRows = 10;
 constexpr int kEyeRings = 18, kEyeSegments = 28;
 const V3 kStarCentre(0, -15, 5);  // every skin point is seen from here along one ray
 
-enum class Part : uint8_t { kSkinUpper, kSkinLower, kPocket, kEyeLeft, kEyeRight, kEar };
+enum class Part : uint8_t { kSkinUpper, kSkinLower, kPocket, kEyeLeft, kEyeRight, kEar, kLash };
 
 struct Layout {
   std::vector<V3> rest;
   std::vector<float> uv;
   std::vector<Part> part;
   std::vector<float> pocketFraction;  // 0 at the upper lip .. 1 at the lower lip
-  std::vector<int> upperOf, lowerOf;  // pocket vertex -> its column's lip vertices
+  std::vector<int> upperOf, lowerOf;  // pocket vertex -> its column's lip vertices; lash vertex -> its root's skin vertex
   std::vector<uint32_t> tris;
   std::vector<FaceMaterial> materials;
   // The skin grid as made: its rows' angles from the top and its points,
@@ -246,6 +256,65 @@ constexpr int kEarRows = 44, kEarColumns = 24;
 // A point of an ear's chart in its frame: y, z over the outline's box and a bit past it.
 float earY(float fraction) { return 1.15f * kEarHalfLength * (2 * fraction - 1); }
 float earZ(float fraction) { return -1 + 1.15f * kEarHalfWidth * (2 * fraction - 1); }
+
+// The upper lashes: per eye kLashes tapered blades rooted along the upper
+// lid's margin, pointing forward and curling up (longest, about 9.5 mm, over
+// the iris's outer half; adults' upper lashes are 8-12 mm). Blades with gaps
+// between them, not one sheet: a sheet reads as a band of mascara. Each
+// vertex remembers its root's nearest skin vertex and moves with it (the lid
+// carries its lashes when it blinks).
+constexpr int kLashes = 18, kLashSegments = 4;
+template <typename Add>
+void addLashes(Layout& L, Add& add) {
+  for (int side = 0; side < 2; ++side) {
+    const float sx = side == 0 ? 1.0f : -1.0f;
+    for (int k = 0; k < kLashes; ++k) {
+      const float f = (float(k) + 0.5f) / kLashes;  // 0 at the inner corner .. 1 at the outer
+      const float dx = -12.0f + 26.0f * f;
+      const float t = std::max(0.0f, 1.0f - (dx / 15.0f) * (dx / 15.0f));
+      const float marginY = kEyeCentre.y() + 0.05f * dx + 4.5f * std::pow(t, 0.6f);
+      const float x = kEyeCentre.x() - 1.0f + dx;
+      // On the lid just above the margin, 0.3 mm into the skin.
+      const V3 root = projectToSurface(skin, V3(x, marginY + 0.6f, 0), V3(0, 0, 1)) - V3(0, 0, 0.3f);
+      const V3 rootHere(sx * root.x(), root.y(), root.z());
+      int nearest = -1;
+      float best = 1e9f;
+      for (size_t i = 0; i < L.rest.size(); ++i) {
+        if (L.part[i] != Part::kSkinUpper) continue;
+        const float d = (L.rest[i] - rootHere).squaredNorm();
+        if (d < best) best = d, nearest = int(i);
+      }
+      const float jitter = 0.88f + 0.24f * float(hash2(k, side, 11) >> 8) / 16777216.0f;
+      const float length = (6.0f + 3.5f * std::sin(float(M_PI) * std::min(1.0f, 1.15f * f))) * jitter;
+      const V3 across = V3(1, 0.05f, 0).normalized();
+      const float splay = 0.35f * (f - 0.45f);  // outward at the outer corner, inward at the inner
+      V3 p = root;  // in the left eye's frame; the right eye's lashes are its mirror image
+      const int first = int(L.rest.size());
+      for (int i = 0; i <= kLashSegments; ++i) {
+        const float s = float(i) / kLashSegments;
+        const float halfWidth = 0.45f * (1 - s);
+        // Two vertices across the blade, one at its tip.
+        for (const V3& v : i < kLashSegments ? std::vector<V3>{p - across * halfWidth, p + across * halfWidth} : std::vector<V3>{p}) {
+          const int id = add(V3(v.x() * sx, v.y(), v.z()), 0.01f, 0.01f, Part::kLash);
+          L.upperOf[size_t(id)] = nearest;
+        }
+        // The next segment: from 20 degrees above forward at the root to 75 at the tip.
+        const float up = (20.0f + 55.0f * (s + 0.5f / kLashSegments)) * float(M_PI) / 180;
+        p += V3(splay, std::sin(up), std::cos(up)).normalized() * (length / kLashSegments);
+      }
+      for (int i = 0; i < kLashSegments; ++i) {
+        const uint32_t a = uint32_t(first + 2 * i), b = a + 1, c = a + 2, d = a + 3;
+        if (i + 1 < kLashSegments) {
+          L.tris.insert(L.tris.end(), {a, c, d, a, d, b});
+          L.materials.insert(L.materials.end(), {FaceMaterial::kLash, FaceMaterial::kLash});
+        } else {
+          L.tris.insert(L.tris.end(), {a, c, b});  // c: the tip
+          L.materials.push_back(FaceMaterial::kLash);
+        }
+      }
+    }
+  }
+}
 
 Layout buildLayout() {
   Layout L;
@@ -310,9 +379,17 @@ Layout buildLayout() {
     rings.push_back(ring);
     pocket.push_back(ring);
   }
+  // The lower lip's line: its own vertices where the lips can part; beyond
+  // the corners the upper lip's line itself, so the skin there is one
+  // surface (with a copy, each side's normals were one-sided and the seam
+  // showed as a crack across the cheeks).
   std::vector<int> lowerLip;
   for (int j = 0; j <= kColumns; ++j) {
     const int u = upperLip[size_t(j)];
+    if (mouthOpening(L.rest[size_t(u)]) == 0) {
+      lowerLip.push_back(u);
+      continue;
+    }
     lowerLip.push_back(add(L.rest[size_t(u)], L.uv[2 * size_t(u)], L.uv[2 * size_t(u) + 1], Part::kSkinLower));
     L.upperOf[size_t(lowerLip.back())] = u;
   }
@@ -407,6 +484,7 @@ Layout buildLayout() {
       }
     }
   }
+  addLashes(L, add);
   return L;
 }
 
@@ -446,6 +524,8 @@ Eigen::VectorXf modeFrom(const FieldContext& ctx, const Field& field, bool eyesF
       disp[i] = dEyeL;
     } else if (L.part[i] == Part::kEyeRight) {
       disp[i] = dEyeR;
+    } else if (L.part[i] == Part::kLash) {
+      disp[i] = disp[size_t(L.upperOf[i])];
     }
     // Below a micrometre a Gaussian's tail is noise: cut it, so each mode is
     // exactly zero away from what it moves (and evaluates only there).
@@ -637,11 +717,10 @@ V3 skinColour(const V3& p, float u, float v) {
   c = c.cwiseProduct(V3(1.0f, 0.96f, 0.95f)) * (1 - 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20})) +
       V3(0.88f, 0.58f, 0.52f) * 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20});
   // Lips.
-  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 4), 2.0f) + std::pow((p.y() - kMouthY) / (p.y() > kMouthY ? 4.0f : 3.0f), 2.0f)) * smoothstep(62, 74, p.z());
+  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 4), 2.0f) + std::pow((p.y() + lipDrop(p) - kMouthY) / (p.y() + lipDrop(p) > kMouthY ? 3.75f : 1.87f), 2.0f)) * smoothstep(62, 74, p.z());
   c = c * (1 - lips) + V3(0.70f, 0.36f, 0.35f) * (0.95f + 0.1f * n2) * lips;
   // Eyebrows: an arch of short dark strokes.
-  const float browY = 30.5f + 3.5f * std::sin(std::clamp((ax - 12) / 38, 0.0f, 1.0f) * float(M_PI)) - 0.06f * std::max(0.0f, ax - 40);
-  const float brow = smoothstep(2.8f, 1.2f, std::abs(p.y() - browY)) * smoothstep(11, 15, ax) * smoothstep(52, 46, ax) * smoothstep(55, 65, p.z());
+  const float brow = smoothstep(2.8f, 1.2f, std::abs(p.y() - browY(ax))) * smoothstep(8.72f, 12.72f, ax) * smoothstep(52, 46, ax) * smoothstep(55, 65, p.z());
   const float strokes = 0.55f + 0.45f * valueNoise(u * 900, v * 250, 4);
   c = c * (1 - brow * strokes) + V3(0.23f, 0.16f, 0.12f) * brow * strokes;
   // The lids' margins: the upper lashes' dark line along the fissure, a
@@ -678,6 +757,7 @@ V3 textureColour(const SkinPainter& painter, float u, float v) {
     return mouth * (1 - tongue) + V3(0.62f, 0.30f, 0.30f) * (0.9f + 0.1f * valueNoise(u * 300, f * 40, 8)) * tongue;
   }
   const float r = std::hypot(u - 0.1f, v - 0.1f);  // the eye's disc
+  if (u < 0.2f && v < 0.2f && r > 0.1f) return V3(0.07f, 0.05f, 0.045f);  // its corners: the lashes
   if (u < 0.2f && v < 0.2f) {
     // On the 12 mm eyeball, the disc's radius r is 0.095 x the angle from
     // the front pole over pi: a 4.3 mm pupil (r 0.0055) and an 11.8 mm iris
@@ -790,6 +870,10 @@ MorphableModel makeBuiltinHead() {
     }
     if (part == Part::kEar) {
       m.regions["ears"].push_back(id);
+      continue;
+    }
+    if (part == Part::kLash) {
+      m.regions["lashes"].push_back(id);
       continue;
     }
     if (part == Part::kPocket) {

@@ -308,7 +308,8 @@ FaceMaterial materialOf(const std::string& names) {
   const std::string n = lower(names);
   auto has = [&](const char* w) { return n.find(w) != std::string::npos; };
   if (has("teeth") || has("tooth")) return FaceMaterial::kTeeth;
-  if (has("lash") || has("brow") || has("hair")) return FaceMaterial::kHair;
+  if (has("lash") || has("brow")) return FaceMaterial::kLash;
+  if (has("hair")) return FaceMaterial::kHair;
   if (has("iris") || has("pupil")) return FaceMaterial::kIris;
   if (has("eye")) return FaceMaterial::kSclera;
   if (has("tongue") || has("gum") || has("mouth")) return FaceMaterial::kMouthInterior;

@@ -61,6 +61,7 @@ const float kAlbedo[kFaceMaterialCount][3] = {
     {0.80f, 0.76f, 0.66f},  // teeth
     {0.45f, 0.12f, 0.12f},  // mouth interior
     {0.03f, 0.02f, 0.02f},  // hair
+    {0.03f, 0.02f, 0.02f},  // lashes
 };
 
 std::vector<std::string> expressionNames(const std::string& folder) {

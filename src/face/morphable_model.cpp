@@ -14,6 +14,7 @@ const char* faceMaterialName(FaceMaterial m) {
     case FaceMaterial::kTeeth: return "teeth";
     case FaceMaterial::kMouthInterior: return "mouth_interior";
     case FaceMaterial::kHair: return "hair";
+    case FaceMaterial::kLash: return "lashes";
   }
   return "unknown";
 }

@@ -24,9 +24,10 @@ enum class FaceMaterial : uint8_t {
   kIris = 2,
   kTeeth = 3,
   kMouthInterior = 4,  // gums, tongue, the mouth's walls
-  kHair = 5,           // eyelashes, brows
+  kHair = 5,           // the scalp's: long strands, combed down and back
+  kLash = 6,           // eyelashes and brows: short hairs, no strand highlight
 };
-constexpr int kFaceMaterialCount = 6;
+constexpr int kFaceMaterialCount = 7;
 const char* faceMaterialName(FaceMaterial m);
 
 struct MorphableModel {

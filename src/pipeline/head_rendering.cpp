@@ -23,6 +23,9 @@ RenderMesh renderMeshFor(const MorphableModel& model) {
   mesh.materials[size_t(FaceMaterial::kTeeth)] = {Eigen::Vector3f::Ones(), 0.12f, 40.0f};
   mesh.materials[size_t(FaceMaterial::kMouthInterior)] = {Eigen::Vector3f::Constant(0.7f), 0.02f, 10.0f};
   mesh.materials[size_t(FaceMaterial::kHair)] = {Eigen::Vector3f::Ones(), 0.015f, 30.0f, Eigen::Vector3f::Ones(), true, 0.1f};
+  // Lashes and brows: hairs too short and too many ways for a strand lobe
+  // (the scalp's strands run down and back; a brow's run sideways).
+  mesh.materials[size_t(FaceMaterial::kLash)] = {Eigen::Vector3f::Ones(), 0.02f, 20.0f};
   mesh.triangleMaterial.reserve(model.materials.size());
   for (FaceMaterial m : model.materials) mesh.triangleMaterial.push_back(uint16_t(m));
   if (!model.texture.empty()) {
