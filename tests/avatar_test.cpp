@@ -383,6 +383,25 @@ TEST(Avatar, DefaultWeightsAreTheRestFace) {
   EXPECT_LT(maxDistance(n, withMode(n, "", 0), expectedMillimetres(a, {{"MouthClose", 1}})), 1e-4) << "the node's weights";
 }
 
+// A part shades as its names say (the mesh's, its node's, its material's):
+// lashes and brows get the short-hair material, a scalp's hair the strands'.
+TEST(Avatar, PartsShadeAsTheirNamesSay) {
+  ScratchDir dir;
+  const Avatar a = makeAvatar(arkitShapes());
+  const std::vector<unsigned char> png = solidPng(dir / "skin.png", 30, 170, 60);
+  for (const auto& [name, want] : {std::pair<std::string, FaceMaterial>{"skin", FaceMaterial::kSkin},
+                                   {"Eyelashes", FaceMaterial::kLash}, {"brow_L", FaceMaterial::kLash},
+                                   {"Hair_cards", FaceMaterial::kHair}, {"UpperTeeth", FaceMaterial::kTeeth}}) {
+    AvatarWriter w(a);
+    w.embedTexture(png);
+    w.m.materials[0].name = name;
+    w.writeGlb(dir / "part.glb");
+    const MorphableModel m = importGltf(dir / "part.glb");
+    ASSERT_FALSE(m.materials.empty());
+    for (FaceMaterial f : m.materials) ASSERT_EQ(int(f), int(want)) << name;
+  }
+}
+
 TEST(Avatar, BlendshapeMapNamesOtherTargets) {
   ScratchDir dir;
   auto shapes = arkitShapes();
@@ -546,6 +565,8 @@ TEST(Avatar, BuiltinHeadRoundTripsThroughPosetalksGlb) {
   // The .glb holds metres as floats: 1e-4 mm is a tenth of a micrometre.
   EXPECT_LT(worst, 1e-4) << "mm, the worst vertex over the neutral face and every expression mode";
   for (size_t i = 0; i < builtin.uvs.size(); ++i) ASSERT_NEAR(back.uvs[i], builtin.uvs[i], 1e-6) << i;
+  EXPECT_EQ(back.gloss, builtin.gloss) << "the gloss map rides in _GLOSS";
+  ASSERT_FALSE(builtin.gloss.empty());
 }
 
 // Bad files: one line naming the file and what is wrong, exit 1, nothing written.

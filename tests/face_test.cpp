@@ -411,7 +411,7 @@ TEST(BuiltinHead, TheLashesGoWithTheirLidWhenItBlinks) {
   int left = 0, right = 0;
   for (uint32_t v : m.regions.at("lashes")) {
     const float x = m.mean[3 * v], y = m.mean[3 * v + 1], z = m.mean[3 * v + 2];
-    EXPECT_GT(y, 10.0f) << "a lash below the pupils";  // the pupils are at y = 12
+    EXPECT_GT(y, 10.0f) << "a lash below the pupils";  // the pupils are at y = 13.3
     EXPECT_GT(z, 60.0f) << "a lash behind the face";
     EXPECT_LT(std::abs(std::abs(x) - 31.0f), 20.0f) << "a lash away from the eyes";
     if (x > 0) leftDown += m.expressionBasis(3 * v + 1, blink), ++left;

@@ -576,7 +576,14 @@ TEST(Vid2VidCli, TwoProcessesTrainTheOneProcessModelAndResume) {
     std::printf("%s: 2 processes vs 1, weights apart by %.3g at worst, %.3g in the median\n", variant.c_str(), worst,
                 median);
     EXPECT_LT(median, 1e-6) << variant;
-    EXPECT_LT(worst, 3e-4) << variant;
+    // Adam's first step is the learning rate (2e-4) times the gradient's
+    // sign, so a weight whose gradient is rounding noise (one ahead of an
+    // instance norm that cancels what it does) can end 2 x 2e-4 apart: on
+    // the head of 2026-12-24 one of the temporal generator's 4083 did
+    // (4.03e-4; the next was 7e-5). More than a few such weights is the
+    // sums going wrong, not rounding.
+    EXPECT_LT(worst, 4 * 2e-4) << variant;
+    EXPECT_LE((d > 1e-4).sum().item<int64_t>(), d.numel() / 1000) << variant << ": weights a learning rate apart";
     // The leader reports the whole batch's losses, as one process does.
     const std::string err0 = test::readFile(two + ".err0");
     const auto l1 = losses(single.err), l2 = losses(err0);

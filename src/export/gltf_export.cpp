@@ -182,6 +182,10 @@ std::string gltfBinary(const MorphableModel& model, const ExportTake& take) {
   prim.attributes["POSITION"] = buffer.floats(positions, 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
   prim.attributes["NORMAL"] = buffer.floats(vertexNormals(model, positions), 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
   prim.indices = buffer.indices(model.triangles);
+  // The gloss map (how much each vertex shines, 1 = the material's own) as
+  // an application-specific attribute, which glTF lets a file carry with a
+  // leading underscore; posetalk's importer reads it back.
+  if (!model.gloss.empty()) prim.attributes["_GLOSS"] = buffer.floats(model.gloss, 1, TINYGLTF_TARGET_ARRAY_BUFFER, false);
 
   tinygltf::Material material;
   material.name = model.name + "-skin";

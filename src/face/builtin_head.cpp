@@ -95,6 +95,11 @@ float earHeight(float y, float z) {
   return w - 35.0f * smoothstep(0.97f, 1.15f, r);
 }
 
+// The shape's numbers below with two decimals were fitted (2026-12-24):
+// Gauss-Newton steps on where dlib's 68 landmarks fall in a frontal render,
+// towards the ICT-FaceKit neutral's rendered alike, with the adult norms'
+// bands (docs/look-development.md) as constraints; the round ones are as
+// first modelled. docs/look-development.md says how and what it reached.
 constexpr float kEyeRadius = 12.0f;
 // The lips meet along this height at the front; the mouth is this wide.
 const float kMouthY = -51.58f;
@@ -102,7 +107,9 @@ const float kMouthHalfWidth = 28.99f;
 
 // The lips: deep ellipsoids on the dental arch, their corners meeting the
 // face; where they stand out of it is the vermilion (skinColour reds it).
-// They meet at the stomion.
+// They nearly meet at the stomion (0.9 mm apart there: the mouth's line),
+// and their line falls 1.1 mm towards the corners (a neutral mouth's
+// corners sit a little below its middle).
 const float kUpperLipY = kMouthY + 3.02f, kLowerLipY = kMouthY - 2.09f;
 float lipDrop(const V3& p) { return 1.11f * std::min(1.0f, (p.x() / kMouthHalfWidth) * (p.x() / kMouthHalfWidth)); }
 float upperLip(const V3& p) { return ellipsoid(p + V3(0, lipDrop(p), 0), {0, kUpperLipY, 74.02f}, {kMouthHalfWidth + 1, 2.3f, 18.98f}); }
@@ -114,9 +121,9 @@ float browY(float ax) {
 }
 
 // The skin as a smooth union of simple solids (mm: x to the subject's left,
-// y up, z forward; the pupils at y = 12). The proportions follow adult norms
-// (docs/look-development.md cites them): the stomion 62 mm below the pupils
-// and the chin's underside 59 mm below that, a face that narrows from
+// y up, z forward; the pupils at y = 13.3). The proportions follow adult norms
+// (docs/look-development.md cites them): the stomion 65 mm below the pupils
+// and the chin's underside 54 mm below that, a face that narrows from
 // the zygomas (midface) to the jaw's angles and the chin, and a neck that
 // leans forward, narrower than the jaw, so the jaw's line casts a shadow
 // (a landmark detector finds a turned face by that line).
@@ -134,7 +141,13 @@ float skinWithoutFissures(const V3& p) {
   d = smin(d, ellipsoid(p, {0, 33.39f, 71.64f}, {54, 10.86f, 20}), 14);                                  // brow ridge
   d = smin(d, capsule(p, {0, 25.74f, 80}, {0, -15.62f, 104}, 7.0f, 10.5f), 7);                      // nose bridge to tip
   d = smin(d, ellipsoid(s, {12, -22.09f, 90}, {9, 7.5f, 9}), 5);                                // nostril wings
-  d = smin(d, ellipsoid(p, {0, kMouthY + 0.87f, 55.09f}, {28.81f, 22.16f, 33}), 10);  // the muzzle: the teeth's arch under the lips
+  // The muzzle, the teeth's arch under the lips: it brings the philtrum and
+  // the skin under the lower lip forward to the lips, which would otherwise
+  // stand 15 mm out of the lower face like a shelf.
+  d = smin(d, ellipsoid(p, {0, kMouthY + 0.87f, 55.09f}, {28.81f, 22.16f, 33}), 10);
+  // The lips' union is smooth too: a sharp min() had a crease where the two
+  // are equally near, and the blend with the face carried it out past the
+  // corners as a line across each cheek.
   d = smin(d, smin(upperLip(p), lowerLip(p), 1.0f), 5.19f);
   d = smin(d, capsule(p, {0, -70, -8}, {0, -235, -48}, 43, 56), 18);                         // neck, leaning forward
   // The brows' hair stands 0.7 mm off the skin, soft-edged past the painted strokes.

@@ -586,6 +586,8 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
   std::vector<float> gltfUvs;                        // glTF's (v down); -1 where none
   std::vector<int> vertexTile;                       // per vertex
   std::vector<Eigen::Vector3f> colours;              // COLOR_0 x factor, linear
+  std::vector<float> gloss;                          // _GLOSS (posetalk's export), 1 where none
+  bool anyGloss = false;
   std::vector<std::map<int, Eigen::Vector3d>> deltas;  // per mode: vertex -> mm
   std::vector<Tile> tiles;
   std::map<std::pair<int, std::vector<double>>, int> tileOf;
@@ -774,6 +776,14 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
         const std::vector<float> raw = read.floats(c->second, n == 4 ? 4 : 3, where + " COLOR_0");
         for (size_t v = 0; v < nv && raw.size() == nv * size_t(n); ++v) rgb.insert(rgb.end(), &raw[v * size_t(n)], &raw[v * size_t(n)] + 3);
       }
+      if (const auto g = prim.attributes.find("_GLOSS"); g != prim.attributes.end()) {
+        const std::vector<float> values = read.floats(g->second, 1, where + " _GLOSS");
+        if (values.size() != nv) fail("{}: {}: {} _GLOSS values for {} vertices", path, where, values.size(), nv);
+        gloss.insert(gloss.end(), values.begin(), values.end());
+        anyGloss = true;
+      } else {
+        gloss.insert(gloss.end(), nv, 1.0f);
+      }
       for (size_t v = 0; v < nv; ++v) {
         Eigen::Vector3f c = factor.head<3>().cast<float>();
         if (!rgb.empty()) c = c.cwiseProduct(Eigen::Vector3f(rgb[3 * v], rgb[3 * v + 1], rgb[3 * v + 2]));
@@ -864,6 +874,7 @@ MorphableModel importGltf(const std::string& path, const BlendshapeMap* map) {
   } else {
     for (const Eigen::Vector3f& c : colours) model.albedo.insert(model.albedo.end(), {c.x(), c.y(), c.z()});
   }
+  if (anyGloss) model.gloss = gloss;  // validated with the rest below
 
   // Regions, from what the modes move (data, not a guess of where a mouth is):
   // the lips are what the lip modes move most, the lower face what the jaw moves.
