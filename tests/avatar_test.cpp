@@ -650,6 +650,12 @@ TEST(Avatar, BadFilesAreOneLineAndWriteNothing) {
     m.accessors[size_t(m.meshes[0].primitives[0].targets[2].at("POSITION"))].count -= 5;
   });
   expectOneLine(import(shortTarget), shortTarget, "morph target 2", out);
+  // posetalk's own gloss map attribute, of the wrong shape.
+  const std::string gloss = write("gloss.glb", [](tinygltf::Model& m) {
+    auto& attributes = m.meshes[0].primitives[0].attributes;
+    attributes["_GLOSS"] = attributes.at("TEXCOORD_0");
+  });
+  expectOneLine(import(gloss), gloss, "_GLOSS has 2 components per element, expected 1", out);
   // Hostile sizes: a count whose byte size wraps around 2^64, a buffer view
   // past its buffer (tinygltf would decode an image from it unchecked), an
   // accessor of zeros with no buffer view and an absurd count.

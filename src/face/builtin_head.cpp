@@ -102,15 +102,15 @@ float earHeight(float y, float z) {
 // first modelled. docs/look-development.md says how and what it reached.
 constexpr float kEyeRadius = 12.0f;
 // The lips meet along this height at the front; the mouth is this wide.
-const float kMouthY = -51.58f;
-const float kMouthHalfWidth = 28.99f;
+constexpr float kMouthY = -51.58f;
+constexpr float kMouthHalfWidth = 28.99f;
 
 // The lips: deep ellipsoids on the dental arch, their corners meeting the
 // face; where they stand out of it is the vermilion (skinColour reds it).
 // They nearly meet at the stomion (0.9 mm apart there: the mouth's line),
 // and their line falls 1.1 mm towards the corners (a neutral mouth's
 // corners sit a little below its middle).
-const float kUpperLipY = kMouthY + 3.02f, kLowerLipY = kMouthY - 2.09f;
+constexpr float kUpperLipY = kMouthY + 3.02f, kLowerLipY = kMouthY - 2.09f;
 float lipDrop(const V3& p) { return 1.11f * std::min(1.0f, (p.x() / kMouthHalfWidth) * (p.x() / kMouthHalfWidth)); }
 float upperLip(const V3& p) { return ellipsoid(p + V3(0, lipDrop(p), 0), {0, kUpperLipY, 74.02f}, {kMouthHalfWidth + 1, 2.3f, 18.98f}); }
 float lowerLip(const V3& p) { return ellipsoid(p + V3(0, lipDrop(p), 0), {0, kLowerLipY, 73.76f}, {kMouthHalfWidth - 1, 1.95f, 16.24f}); }
@@ -730,7 +730,8 @@ V3 skinColour(const V3& p, float u, float v) {
   c = c.cwiseProduct(V3(1.0f, 0.96f, 0.95f)) * (1 - 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20})) +
       V3(0.88f, 0.58f, 0.52f) * 0.4f * gauss(V3(ax, p.y(), p.z()), {42, -20, 50}, {15, 14, 20});
   // Lips.
-  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 4), 2.0f) + std::pow((p.y() + lipDrop(p) - kMouthY) / (p.y() + lipDrop(p) > kMouthY ? 3.75f : 1.87f), 2.0f)) * smoothstep(62, 74, p.z());
+  const float lipY = p.y() + lipDrop(p) - kMouthY;  // above (+) or below the lips' line
+  const float lips = smoothstep(1.15f, 0.85f, std::pow(ax / (kMouthHalfWidth + 4), 2.0f) + std::pow(lipY / (lipY > 0 ? 3.75f : 1.87f), 2.0f)) * smoothstep(62, 74, p.z());
   c = c * (1 - lips) + V3(0.70f, 0.36f, 0.35f) * (0.95f + 0.1f * n2) * lips;
   // Eyebrows: an arch of short dark strokes.
   const float brow = smoothstep(2.8f, 1.2f, std::abs(p.y() - browY(ax))) * smoothstep(8.72f, 12.72f, ax) * smoothstep(52, 46, ax) * smoothstep(55, 65, p.z());
