@@ -93,7 +93,6 @@ struct Renderer::Impl {
   // Per material: below this n.h the Blinn-Phong lobe is under 1e-6 of its
   // strength, so the (costly) pow is skipped there -- most of a head's pixels.
   std::vector<float> highlightCutoff;
-  std::vector<uint8_t> scatters;  // per material: scatter is not Lambert's (1, 1, 1)
   std::vector<StaticMesh> props;
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
@@ -282,9 +281,12 @@ struct Renderer::Impl {
     return len > 1e-3f ? Eigen::Vector3f(t / len) : Eigen::Vector3f::Zero();
   }
 
-  // The surface a camera ray (lane `l` of a packet, from the origin) hit.
-  Surface surfaceAt(const RTCRayHit16& rh, int l, const Eigen::Vector3f& dir) const {
-    Surface sf;
+  // The surface a camera ray (lane `l` of a packet, from the origin) hit,
+  // written in place (every field: `sf` holds the last packet's).
+  void surfaceAt(const RTCRayHit16& rh, int l, const Eigen::Vector3f& dir, Surface& sf) const {
+    sf.strand.setZero();
+    sf.gloss = 1;
+    sf.uv.setZero();
     sf.position = Eigen::Vector3f(0, 0, 0) + dir * rh.ray.tfar[l];
     const unsigned geomID = rh.hit.geomID[l], primID = rh.hit.primID[l];
     if (geomID == headId) {
@@ -334,7 +336,6 @@ struct Renderer::Impl {
       }
       sf.origin += lift;
     }
-    return sf;
   }
 
   // Hair's highlights (Scheuermann's two shifted Kajiya-Kay lobes): the
@@ -691,22 +692,46 @@ struct Renderer::Impl {
         Eigen::Vector3f dir[kPacket];
         alignas(64) RTCRayHit16 rh;
         alignas(64) int valid[kPacket];
+        // Each lane's position in its pixel (the sample's stratum plus a
+        // jitter, over the grid's size: pixelOffset's numerator and
+        // denominator), then its direction, normalized, in arrays: the
+        // divisions run four lanes at a time, each the same operations in
+        // the same order as pixelOffset, PinholeCamera::direction and
+        // Eigen's normalized() (a sum of three as x + (y + z)).
+        float jx[kPacket], jy[kPacket], cell[kPacket], bx[kPacket], by[kPacket];
         for (int l = 0; l < P; ++l) {
-          if (l < lanes) {
-            const int i = nextPixel;
-            const uint32_t si = nextSample;
-            if (++nextSample == first + count) nextSample = first, ++nextPixel;
-            pixel[l] = i;
-            key[l] = sampleKey(pixelH[size_t(i)], si);
-            float dx = 0.5f, dy = 0.5f;  // the one-sample pass: the pixel's centre
-            if (!centre) pixelOffset(key[l], si, grid, dx, dy);
-            dir[l] = cam.direction(float(pixelX[size_t(i)]) + dx, float(pixelY[size_t(i)]) + dy).normalized();
-          } else {
-            dir[l] = dir[0];  // an inactive lane: valid data Embree does not use
+          if (l >= lanes) {  // an inactive lane: lane 0's ray, valid data Embree does not use
+            jx[l] = jx[0], jy[l] = jy[0], cell[l] = cell[0], bx[l] = bx[0], by[l] = by[0];
+            continue;
           }
+          const int i = nextPixel;
+          const uint32_t si = nextSample;
+          if (++nextSample == first + count) nextSample = first, ++nextPixel;
+          pixel[l] = i;
+          key[l] = sampleKey(pixelH[size_t(i)], si);
+          bx[l] = float(pixelX[size_t(i)]), by[l] = float(pixelY[size_t(i)]);
+          cell[l] = 1.0f;
+          if (centre) {
+            jx[l] = jy[l] = 0.5f;  // the one-sample pass: the pixel's centre
+          } else if (grid == 0) {
+            jx[l] = sample1D(key[l], 0), jy[l] = sample1D(key[l], 1);
+          } else {
+            const uint32_t c = si % (grid * grid);
+            jx[l] = float(c % grid) + sample1D(key[l], 0), jy[l] = float(c / grid) + sample1D(key[l], 1);
+            cell[l] = float(grid);
+          }
+        }
+        float dxs[kPacket], dys[kPacket], dzs[kPacket];
+        for (int l = 0; l < P; ++l) {
+          const float x = (bx[l] + jx[l] / cell[l] - cam.cx) / cam.fx, y = (by[l] + jy[l] / cell[l] - cam.cy) / cam.fy;
+          const float len = std::sqrt(x * x + (y * y + 1.0f * 1.0f));
+          dxs[l] = x / len, dys[l] = y / len, dzs[l] = 1.0f / len;
+        }
+        for (int l = 0; l < P; ++l) {
+          dir[l] = Eigen::Vector3f(dxs[l], dys[l], dzs[l]);
           valid[l] = l < lanes ? -1 : 0;
           rh.ray.org_x[l] = rh.ray.org_y[l] = rh.ray.org_z[l] = 0;
-          rh.ray.dir_x[l] = dir[l].x(), rh.ray.dir_y[l] = dir[l].y(), rh.ray.dir_z[l] = dir[l].z();
+          rh.ray.dir_x[l] = dxs[l], rh.ray.dir_y[l] = dys[l], rh.ray.dir_z[l] = dzs[l];
           rh.ray.tnear[l] = 0;
           rh.ray.tfar[l] = std::numeric_limits<float>::infinity();
           rh.ray.time[l] = 0;
@@ -726,7 +751,7 @@ struct Renderer::Impl {
           hit[l] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
           if (!hit[l]) continue;
           ++hitCount;
-          surf[l] = surfaceAt(rh, l, dir[l]);
+          surfaceAt(rh, l, dir[l], surf[l]);
         }
         if (hitCount > 0) {
           // Ambient: the SH environment, darkened by ambient occlusion.
@@ -760,6 +785,9 @@ struct Renderer::Impl {
           // dot() and normalized(), so the image is the same bits.
           float nx[kPacket], ny[kPacket], nz[kPacket], vx[kPacket], vy[kPacket], vz[kPacket];
           float ar[kPacket], ag[kPacket], ab[kPacket], cr[kPacket], cg[kPacket], cb[kPacket];
+          // Per lane: the material's diffuse falloff (1: Lambert) and the n.h
+          // below which its highlight is negligible (props: any n.h > 0).
+          float sr[kPacket], sg[kPacket], sb[kPacket], cutoff[kPacket];
           const Eigen::Vector3f unused = Eigen::Vector3f::Zero();  // lanes without a hit: finite, never used
           for (int l = 0; l < P && lightCount > 0; ++l) {
             const bool on = l < lanes && hit[l];
@@ -770,6 +798,10 @@ struct Renderer::Impl {
             vx[l] = dir[l].x(), vy[l] = dir[l].y(), vz[l] = dir[l].z();
             ar[l] = aa.x(), ag[l] = aa.y(), ab[l] = aa.z();
             cr[l] = cc.x(), cg[l] = cc.y(), cb[l] = cc.z();
+            const SurfaceMaterial* mat = on ? surf[l].material : &kPropMaterial;
+            const Eigen::Vector3f& sc = mat->scatter;
+            sr[l] = sc.x(), sg[l] = sc.y(), sb[l] = sc.z();
+            cutoff[l] = mat == &kPropMaterial ? 0.0f : highlightCutoff[size_t(mat - mesh.materials.data())];
           }
           for (size_t li = 0; li < lightCount; ++li) {
             const DirectionalLight& light = s.lights[li];
@@ -805,29 +837,27 @@ struct Renderer::Impl {
               hx = h2 > 0 ? hx / len : hx, hy = h2 > 0 ? hy / len : hy, hz = h2 > 0 ? hz / len : hz;
               nh[l] = nx[l] * hx + (ny[l] * hy + nz[l] * hz);
             }
-            // The diffuse falloff per channel (n.l itself for Lambert), the
-            // highlight (the light's colour) and hair's lobe tinted by its
-            // albedo: an energy-normalized Blinn-Phong lobe (pow only where
-            // it is not negligible) or hair's two Kajiya-Kay lobes.
+            // The diffuse falloff per channel (n.l itself for Lambert: with
+            // scatter 1, x / (1 + 0 x) is exactly x), the highlight (the
+            // light's colour) and hair's lobe tinted by its albedo: an
+            // energy-normalized Blinn-Phong lobe (pow only where it is not
+            // negligible) or hair's two Kajiya-Kay lobes.
             float spec[kPacket], tint[kPacket], difR[kPacket], difG[kPacket], difB[kPacket];
-            bool lit[kPacket];
+            int lit[kPacket];
             for (int l = 0; l < P; ++l) {
               lit[l] = l < lanes && facing[l] && !blocked[l];
               spec[l] = tint[l] = 0.0f;
-              difR[l] = difG[l] = difB[l] = nl[l];
-              if (!lit[l]) continue;
+              const float x = nl[l];
+              difR[l] = x / (sr[l] + (1 - sr[l]) * x), difG[l] = x / (sg[l] + (1 - sg[l]) * x), difB[l] = x / (sb[l] + (1 - sb[l]) * x);
+            }
+            for (int l = 0; l < lanes; ++l) {
+              if (!lit[l] || !(nh[l] > cutoff[l] || surf[l].material->hair)) continue;
               const SurfaceMaterial* mat = surf[l].material;
-              if (mat != &kPropMaterial && scatters[size_t(mat - mesh.materials.data())]) {
-                const Eigen::Vector3f& sc = mat->scatter;
-                const float x = nl[l];
-                difR[l] = x / (sc.x() + (1 - sc.x()) * x), difG[l] = x / (sc.y() + (1 - sc.y()) * x), difB[l] = x / (sc.z() + (1 - sc.z()) * x);
-              }
               if (mat->hair) {
                 hairLobes(*mat, surf[l], toLight, dir[l], spec[l], tint[l]);
                 continue;
               }
-              const bool lobe = mat == &kPropMaterial ? nh[l] > 0 : nh[l] > highlightCutoff[size_t(mat - mesh.materials.data())];
-              if (lobe) spec[l] = surf[l].gloss * mat->specular * std::pow(nh[l], mat->shininess) * (mat->shininess + 8.0f) / 8.0f;
+              spec[l] = surf[l].gloss * mat->specular * std::pow(nh[l], mat->shininess) * (mat->shininess + 8.0f) / 8.0f;
             }
             const float lr = light.color.x(), lg = light.color.y(), lb = light.color.z();
             for (int l = 0; l < P; ++l) {
@@ -890,7 +920,6 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   for (int k = 0; k < 256; ++k) d.srgbTable[k] = srgbToLinear(float(k) / 255.0f);
   for (const SurfaceMaterial& m : d.mesh.materials) {
     d.highlightCutoff.push_back(std::pow(1e-6f * 8.0f / (m.shininess + 8.0f), 1.0f / std::max(1.0f, m.shininess)));
-    d.scatters.push_back(m.scatter != Eigen::Vector3f::Ones());
   }
   const int threads = settings.threads > 0 ? settings.threads : int(std::max(1u, std::thread::hardware_concurrency()));
   // No more workers than cores: TBB would not give them (it keeps to one
