@@ -490,7 +490,7 @@ struct Renderer::Impl {
   // other half as above. A fill reads only pixels final before it (traced,
   // or filled at the level before), never the ones it writes, so the result
   // does not depend on the order or the threads.
-  std::vector<uint8_t> traceFirst, traceSecond;
+  std::vector<uint8_t> traceFirst, traceSecond, sampled;
   void firstPassMask() {
     const int W = s.camera.width, H = s.camera.height;
     const int tilesX = (W + kTile - 1) / kTile;
@@ -569,15 +569,32 @@ struct Renderer::Impl {
     });
   }
 
+  // The index of the sample of `spp` at the middle of its pixel's grid
+  // (an odd grid's middle stratum: 4 of 9), or kNoSample. That sample is
+  // taken at the pixel's centre along the lights' axes, as the one-sample
+  // pass's is, so adaptive sampling's refining pass can reuse the first
+  // pass's instead of tracing it again (and a refined pixel is still
+  // exactly the uniform render's).
+  static constexpr uint32_t kNoSample = ~0u;
+  static uint32_t centreSample(uint32_t spp) {
+    const uint32_t grid = pixelGrid(spp);
+    const uint32_t middle = (grid * grid - 1) / 2;
+    return grid >= 3 && grid % 2 == 1 && middle < spp ? middle : kNoSample;
+  }
+
   // Shades one tile a packet of kPacket samples at a time: their camera
   // rays, then each light's shadow rays and the AO rays as packets, then the
   // sums. Each pixel's result depends only on its own samples, so tiles can
   // run in any order on any thread.
   // `spp` samples for each pixel of the tile, or only for those `only` (a
   // mask over the whole frame) marks; their results replace what fb held.
-  // `centre`: the one-sample pass, at pixel centres and lights' axes.
+  // `centre`: the one-sample pass, at pixel centres and lights' axes: the
+  // sample centreSample() of the refining pass's grid, where it has one.
+  // `reuse` (a mask over the frame, or null): pixels whose `fb` holds that
+  // sample (traced by the one-sample pass), which this pass then adds in
+  // its place instead of tracing it again.
   void renderTile(int tile, uint32_t frame, Framebuffer& fb, uint32_t aovs, uint32_t spp, const uint8_t* only,
-                  bool centre = false) {
+                  bool centre = false, const uint8_t* reuse = nullptr) {
     static thread_local FlushDenormals ftz;
     (void)ftz;
     const PinholeCamera& cam = s.camera;
@@ -680,18 +697,32 @@ struct Renderer::Impl {
     }
     constexpr int P = int(kPacket);
     const uint32_t grid = pixelGrid(spp);
+    // The sample at the pixel's centre: the one-sample pass's, whose index
+    // is that of the middle of the refining pass's grid.
+    const uint32_t mid = centreSample(centre ? uint32_t(std::max(1, s.samplesPerPixel)) : spp);
+    const uint32_t base = centre && mid != kNoSample ? mid : 0;  // the one-sample pass's index
+    auto framePixel = [&](int i) { return size_t(pixelY[size_t(i)]) * size_t(cam.width) + size_t(pixelX[size_t(i)]); };
+    // A sample the one-sample pass traced: its colour is fb's (one sample, over 1).
+    auto addReused = [&](int i) {
+      const size_t p = framePixel(i);
+      rgb[size_t(i)] += Eigen::Map<const Eigen::Vector3f>(&fb.rgb[3 * p]);
+      hits[size_t(i)] += fb.alpha[p] > 0;
+    };
     for (uint32_t first = 0; first < spp; first += perBatch) {
       const uint32_t count = std::min(perBatch, spp - first);  // sample indices in this batch
       const int m = int(un * count);                             // samples in this batch
       int nextPixel = 0;                                         // j / count and first + j % count, counted up
       uint32_t nextSample = first;
-      for (int k = 0; k < m; k += P) {
-        const int lanes = std::min(P, m - k);
+      for (int j = 0; j < m;) {
         int pixel[kPacket];
+        bool axis[kPacket];  // the pixel's centre and the lights' axes (the one-sample pass's sample)
         SampleKey key[kPacket];
         Eigen::Vector3f dir[kPacket];
         alignas(64) RTCRayHit16 rh;
         alignas(64) int valid[kPacket];
+        // Samples reused from the one-sample pass, in the order they come
+        // among the lanes: reused[r] is added before lane reusedLane[r].
+        int reused[kPacket], reusedLane[kPacket], reusedCount = 0;
         // Each lane's position in its pixel (the sample's stratum plus a
         // jitter, over the grid's size: pixelOffset's numerator and
         // denominator), then its direction, normalized, in arrays: the
@@ -699,20 +730,28 @@ struct Renderer::Impl {
         // the same order as pixelOffset, PinholeCamera::direction and
         // Eigen's normalized() (a sum of three as x + (y + z)).
         float jx[kPacket], jy[kPacket], cell[kPacket], bx[kPacket], by[kPacket];
-        for (int l = 0; l < P; ++l) {
-          if (l >= lanes) {  // an inactive lane: lane 0's ray, valid data Embree does not use
-            jx[l] = jx[0], jy[l] = jy[0], cell[l] = cell[0], bx[l] = bx[0], by[l] = by[0];
+        int lanes = 0;
+        while (lanes < P && j < m && reusedCount < P) {
+          const int i = nextPixel;
+          const uint32_t si = base + nextSample;
+          if (++nextSample == first + count) nextSample = first, ++nextPixel;
+          ++j;
+          if (si == mid && reuse && reuse[framePixel(i)]) {
+            if (lanes == 0) {
+              addReused(i);  // every sample before it is summed already
+            } else {
+              reused[reusedCount] = i, reusedLane[reusedCount++] = lanes;
+            }
             continue;
           }
-          const int i = nextPixel;
-          const uint32_t si = nextSample;
-          if (++nextSample == first + count) nextSample = first, ++nextPixel;
+          const int l = lanes++;
           pixel[l] = i;
+          axis[l] = centre || si == mid;
           key[l] = sampleKey(pixelH[size_t(i)], si);
           bx[l] = float(pixelX[size_t(i)]), by[l] = float(pixelY[size_t(i)]);
           cell[l] = 1.0f;
-          if (centre) {
-            jx[l] = jy[l] = 0.5f;  // the one-sample pass: the pixel's centre
+          if (axis[l]) {
+            jx[l] = jy[l] = 0.5f;  // the pixel's centre
           } else if (grid == 0) {
             jx[l] = sample1D(key[l], 0), jy[l] = sample1D(key[l], 1);
           } else {
@@ -720,6 +759,10 @@ struct Renderer::Impl {
             jx[l] = float(c % grid) + sample1D(key[l], 0), jy[l] = float(c / grid) + sample1D(key[l], 1);
             cell[l] = float(grid);
           }
+        }
+        if (lanes == 0) continue;  // all of them reused
+        for (int l = lanes; l < P; ++l) {  // inactive lanes: lane 0's ray, valid data Embree does not use
+          jx[l] = jx[0], jy[l] = jy[0], cell[l] = cell[0], bx[l] = bx[0], by[l] = by[0];
         }
         float dxs[kPacket], dys[kPacket], dzs[kPacket];
         for (int l = 0; l < P; ++l) {
@@ -821,7 +864,7 @@ struct Renderer::Impl {
               // The first pass's shadow ray goes along the light's axis (the
               // penumbra's middle, not one noisy point of it); the refining
               // samples, where an edge shows, sample the cone.
-              if (light.shadows && light.angularRadiusDegrees > 0 && !centre) {
+              if (light.shadows && light.angularRadiusDegrees > 0 && !axis[l]) {
                 d[l] = cone.sample(sample1D(key[l], 2 + 2 * uint32_t(li)), sample1D(key[l], 3 + 2 * uint32_t(li)));
               }
             }
@@ -873,7 +916,9 @@ struct Renderer::Impl {
             if (hit[l]) color[l] = Eigen::Vector3f(cr[l], cg[l], cb[l]);
           }
         }
+        int r = 0;
         for (int l = 0; l < lanes; ++l) {  // in sample order
+          while (r < reusedCount && reusedLane[r] == l) addReused(reused[r++]);
           const size_t u = size_t(pixel[l]);
           if (!hit[l]) {
             rgb[u] += backgroundAt(pixelX[u], pixelY[u]);
@@ -887,6 +932,7 @@ struct Renderer::Impl {
           alb[u] += surf[l].albedo;
           uvs[u] += surf[l].uv;
         }
+        while (r < reusedCount) addReused(reused[r++]);
       }
     }
     for (int i = 0; i < n; ++i) {
@@ -1016,10 +1062,10 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
   d.rays = 0;
   const uint32_t spp = uint32_t(std::max(1, d.s.samplesPerPixel));
   const bool adaptive = d.s.adaptiveContrast > 0 && spp > 1;
-  auto pass = [&](uint32_t samples, const uint8_t* only, bool centre) {
+  auto pass = [&](uint32_t samples, const uint8_t* only, bool centre, const uint8_t* reuse = nullptr) {
     d.arena->execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
-        for (int t = r.begin(); t < r.end(); ++t) d.renderTile(t, frame, out, aovs, samples, only, centre);
+        for (int t = r.begin(); t < r.end(); ++t) d.renderTile(t, frame, out, aovs, samples, only, centre, reuse);
       });
     });
   };
@@ -1028,20 +1074,32 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
   } else {
     // Adaptive anti-aliasing: one sample everywhere, then all `spp` (the
     // same samples a uniform render takes) where that image has an edge.
+    // `sampled`: the pixels that pass traced (the others were filled between).
+    auto& sampled = d.sampled;
     if (d.s.interpolateContrast > 0) {
       d.firstPassMask();
       pass(1, d.traceFirst.data(), true);
+      sampled = d.traceFirst;
+      auto retrace = [&] {
+        pass(1, d.traceSecond.data(), true);
+        for (size_t p = 0; p < pixels; ++p) sampled[p] |= d.traceSecond[p];
+      };
       if (d.s.interpolateLevels >= 2) {
         d.fillBetween(out, aovs, true);
-        pass(1, d.traceSecond.data(), true);
+        retrace();
       }
       d.fillBetween(out, aovs, false);
-      pass(1, d.traceSecond.data(), true);
+      retrace();
     } else {
       pass(1, nullptr, true);
+      sampled.assign(pixels, 1);
     }
     d.refineMask(out);
-    pass(spp, d.refine.data(), false);
+    // The refining pass adds the first pass's sample where it traced one,
+    // instead of tracing it again. Not with AOVs: the frame holds their
+    // mean, normalized, not the sample's own values.
+    const bool reuse = aovs == kAovNone && Impl::centreSample(spp) != Impl::kNoSample;
+    pass(spp, d.refine.data(), false, reuse ? sampled.data() : nullptr);
   }
   d.lastRays = d.rays.load();
 }

@@ -512,8 +512,13 @@ TEST(Renderer, TheFirstPassFillsBetweenTracedPixels) {
     if (levels == 1) checkerboardRays = filledRays;
     else EXPECT_LT(double(filledRays), 0.9 * double(checkerboardRays)) << "a quarter traces fewer than a checkerboard";
     EXPECT_TRUE(filled.rgb == render(0.3f, 0.1f, 1).rgb) << "thread count changed the image";
-    const Framebuffer withAovs = render(0.3f, 0.1f, 2, kAovDepth | kAovNormal);
+    uint64_t aovRays = 0;
+    const Framebuffer withAovs = render(0.3f, 0.1f, 2, kAovDepth | kAovNormal, &aovRays);
     EXPECT_TRUE(filled.rgb == withAovs.rgb) << "asking for AOVs changed the picture";
+    // Without AOVs the refining pass adds the first pass's sample (the
+    // middle one of 9) where it traced one, instead of tracing it again;
+    // with them it traces all 9, for the same picture.
+    EXPECT_LT(double(filledRays), 0.97 * double(aovRays)) << "the refining pass traced the first pass's samples again";
     for (size_t q = 0; q < filled.alpha.size(); ++q) {
       if (filled.alpha[q] == 1 && (withAovs.depth[q] <= 0 || std::abs(Eigen::Map<const Eigen::Vector3f>(&withAovs.normal[3 * q]).norm() - 1) > 1e-4f)) {
         ADD_FAILURE() << "pixel " << q % w << "," << q / w << ": covered, without a depth or a unit normal";
