@@ -490,6 +490,7 @@ struct Renderer::Impl {
   // other half as above. A fill reads only pixels final before it (traced,
   // or filled at the level before), never the ones it writes, so the result
   // does not depend on the order or the threads.
+  // `sampled`: the pixels traced so far (the others were filled between).
   std::vector<uint8_t> traceFirst, traceSecond, sampled;
   void firstPassMask() {
     const int W = s.camera.width, H = s.camera.height;
@@ -534,7 +535,7 @@ struct Renderer::Impl {
             }
             const size_t p = size_t(y) * size_t(W) + size_t(x);
             if (x == 0 || y == 0 || x == W - 1 || y == H - 1) {  // fewer than four neighbours
-              traceSecond[p] = 1;
+              traceSecond[p] = sampled[p] = 1;
               continue;
             }
             const size_t corners[4] = {p - size_t(W) - 1, p - size_t(W) + 1, p + size_t(W) - 1, p + size_t(W) + 1};
@@ -549,7 +550,7 @@ struct Renderer::Impl {
               agree = std::sqrt(std::max(0.0f, hi)) - std::sqrt(std::max(0.0f, lo)) <= threshold;
             }
             if (!agree) {
-              traceSecond[p] = 1;
+              traceSecond[p] = sampled[p] = 1;
               continue;
             }
             mean(fb.rgb, p, q, 3);
@@ -1074,22 +1075,17 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
   } else {
     // Adaptive anti-aliasing: one sample everywhere, then all `spp` (the
     // same samples a uniform render takes) where that image has an edge.
-    // `sampled`: the pixels that pass traced (the others were filled between).
     auto& sampled = d.sampled;
     if (d.s.interpolateContrast > 0) {
       d.firstPassMask();
       pass(1, d.traceFirst.data(), true);
-      sampled = d.traceFirst;
-      auto retrace = [&] {
-        pass(1, d.traceSecond.data(), true);
-        for (size_t p = 0; p < pixels; ++p) sampled[p] |= d.traceSecond[p];
-      };
+      sampled = d.traceFirst;  // and fillBetween marks those it leaves to be traced
       if (d.s.interpolateLevels >= 2) {
         d.fillBetween(out, aovs, true);
-        retrace();
+        pass(1, d.traceSecond.data(), true);
       }
       d.fillBetween(out, aovs, false);
-      retrace();
+      pass(1, d.traceSecond.data(), true);
     } else {
       pass(1, nullptr, true);
       sampled.assign(pixels, 1);
