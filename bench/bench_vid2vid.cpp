@@ -58,7 +58,7 @@ int run(int argc, char** argv) {
   Vid2VidData data;
   data.width = data.height = trainSize;
   {
-    HeadVideo head({"", {"camera.width=256", "camera.height=256", "samples=1"}, "", threads});
+    HeadVideo head({"", {"camera.width=256", "camera.height=256", "samples=1"}, "", threads, std::nullopt});
     Vid2VidRun run;
     for (int f = 0; f < 4; ++f) {
       HeadPose pose = head.restPose();
@@ -91,7 +91,7 @@ int run(int argc, char** argv) {
               steps.ratio());
 
   for (int size : {256, 512}) {
-    HeadVideo head({"", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size)}, "", threads});
+    HeadVideo head({"", {"camera.width=" + std::to_string(size), "camera.height=" + std::to_string(size)}, "", threads, std::nullopt});
     Vid2VidGenerator g(t.output), two(t.output, 2), module(t.output);
     module.useModuleForward(true);  // the network module's own forward, to compare
     g.check(size, size);

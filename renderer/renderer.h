@@ -72,7 +72,10 @@ struct RenderSettings {
   // the pixel's centre and sees a soft light's shadow along the light's
   // axis, the penumbra's middle: no noise (37.2 -> 40.2 dB against 256
   // samples at 1 sample), coherent shadow rays. More samples are jittered
-  // in a grid over the pixel and sample each soft light's cone.
+  // in a grid over the pixel and sample each soft light's cone, but for
+  // the middle of an odd grid (sample 4 of 9), which is that one sample:
+  // adaptive sampling's refining pass adds the first pass's instead of
+  // tracing it again, where that pass traced the pixel.
   int samplesPerPixel = 1;
   // Adaptive anti-aliasing (> 0): a first pass of one sample per pixel, then
   // samplesPerPixel only where that image has an edge: the silhouette, or a

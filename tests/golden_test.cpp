@@ -46,7 +46,7 @@ struct GoldenCase {
 void PrintTo(const GoldenCase& c, std::ostream* os) { *os << c.name; }
 
 Framebuffer renderCase(const GoldenCase& c) {
-  HeadVideoOptions o{kScene, c.overrides, c.model};
+  HeadVideoOptions o{kScene, c.overrides, c.model, 0, std::nullopt};
   HeadVideo video(o);
   const MorphableModel& m = video.model();
   Eigen::VectorXf id = Eigen::VectorXf::Zero(m.identityCount()), ex = Eigen::VectorXf::Zero(m.expressionCount());
