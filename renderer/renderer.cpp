@@ -570,19 +570,6 @@ struct Renderer::Impl {
     });
   }
 
-  // The index of the sample of `spp` at the middle of its pixel's grid
-  // (an odd grid's middle stratum: 4 of 9), or kNoSample. That sample is
-  // taken at the pixel's centre along the lights' axes, as the one-sample
-  // pass's is, so adaptive sampling's refining pass can reuse the first
-  // pass's instead of tracing it again (and a refined pixel is still
-  // exactly the uniform render's).
-  static constexpr uint32_t kNoSample = ~0u;
-  static uint32_t centreSample(uint32_t spp) {
-    const uint32_t grid = pixelGrid(spp);
-    const uint32_t middle = (grid * grid - 1) / 2;
-    return grid >= 3 && grid % 2 == 1 && middle < spp ? middle : kNoSample;
-  }
-
   // Shades one tile a packet of kPacket samples at a time: their camera
   // rays, then each light's shadow rays and the AO rays as packets, then the
   // sums. Each pixel's result depends only on its own samples, so tiles can
@@ -590,7 +577,7 @@ struct Renderer::Impl {
   // `spp` samples for each pixel of the tile, or only for those `only` (a
   // mask over the whole frame) marks; their results replace what fb held.
   // `centre`: the one-sample pass, at pixel centres and lights' axes: the
-  // sample centreSample() of the refining pass's grid, where it has one.
+  // sample middleSample() of the refining pass's grid, where it has one.
   // `reuse` (a mask over the frame, or null): pixels whose `fb` holds that
   // sample (traced by the one-sample pass), which this pass then adds in
   // its place instead of tracing it again.
@@ -700,7 +687,7 @@ struct Renderer::Impl {
     const uint32_t grid = pixelGrid(spp);
     // The sample at the pixel's centre: the one-sample pass's, whose index
     // is that of the middle of the refining pass's grid.
-    const uint32_t mid = centreSample(centre ? uint32_t(std::max(1, s.samplesPerPixel)) : spp);
+    const uint32_t mid = middleSample(centre ? uint32_t(std::max(1, s.samplesPerPixel)) : spp);
     const uint32_t base = centre && mid != kNoSample ? mid : 0;  // the one-sample pass's index
     auto framePixel = [&](int i) { return size_t(pixelY[size_t(i)]) * size_t(cam.width) + size_t(pixelX[size_t(i)]); };
     // A sample the one-sample pass traced: its colour is fb's (one sample, over 1).
@@ -724,12 +711,11 @@ struct Renderer::Impl {
         // Samples reused from the one-sample pass, in the order they come
         // among the lanes: reused[r] is added before lane reusedLane[r].
         int reused[kPacket], reusedLane[kPacket], reusedCount = 0;
-        // Each lane's position in its pixel (the sample's stratum plus a
-        // jitter, over the grid's size: pixelOffset's numerator and
-        // denominator), then its direction, normalized, in arrays: the
+        // Each lane's position in its pixel (pixelStratum's numerator and
+        // divisor), then its direction, normalized, in arrays: the
         // divisions run four lanes at a time, each the same operations in
-        // the same order as pixelOffset, PinholeCamera::direction and
-        // Eigen's normalized() (a sum of three as x + (y + z)).
+        // the same order as PinholeCamera::direction and Eigen's
+        // normalized() (a sum of three as x + (y + z)).
         float jx[kPacket], jy[kPacket], cell[kPacket], bx[kPacket], by[kPacket];
         int lanes = 0;
         while (lanes < P && j < m && reusedCount < P) {
@@ -750,15 +736,10 @@ struct Renderer::Impl {
           axis[l] = centre || si == mid;
           key[l] = sampleKey(pixelH[size_t(i)], si);
           bx[l] = float(pixelX[size_t(i)]), by[l] = float(pixelY[size_t(i)]);
-          cell[l] = 1.0f;
           if (axis[l]) {
-            jx[l] = jy[l] = 0.5f;  // the pixel's centre
-          } else if (grid == 0) {
-            jx[l] = sample1D(key[l], 0), jy[l] = sample1D(key[l], 1);
+            jx[l] = jy[l] = 0.5f, cell[l] = 1.0f;  // the pixel's centre
           } else {
-            const uint32_t c = si % (grid * grid);
-            jx[l] = float(c % grid) + sample1D(key[l], 0), jy[l] = float(c / grid) + sample1D(key[l], 1);
-            cell[l] = float(grid);
+            pixelStratum(key[l], si, grid, jx[l], jy[l], cell[l]);
           }
         }
         if (lanes == 0) continue;  // all of them reused
@@ -1094,7 +1075,7 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
     // The refining pass adds the first pass's sample where it traced one,
     // instead of tracing it again. Not with AOVs: the frame holds their
     // mean, normalized, not the sample's own values.
-    const bool reuse = aovs == kAovNone && Impl::centreSample(spp) != Impl::kNoSample;
+    const bool reuse = aovs == kAovNone && middleSample(spp) != kNoSample;
     pass(spp, d.refine.data(), false, reuse ? sampled.data() : nullptr);
   }
   d.lastRays = d.rays.load();

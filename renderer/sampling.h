@@ -47,17 +47,28 @@ inline float sample1D(const SampleKey& k, uint32_t dim) {
 // one sample (anywhere in the pixel).
 inline uint32_t pixelGrid(uint32_t n) { return n <= 1 ? 0 : uint32_t(std::ceil(std::sqrt(float(n)))); }
 
-// The sub-pixel position of a sample: stratified on a grid x grid grid
-// (pixelGrid of the pixel's sample count), jittered within its cell.
-inline void pixelOffset(const SampleKey& k, uint32_t sample, uint32_t grid, float& dx, float& dy) {
+// The sub-pixel position of a sample, stratified on a grid x grid grid
+// (pixelGrid of the pixel's sample count) and jittered within its cell, as
+// a numerator and the divisor it is over (dx = jx / cell): the renderer
+// divides for a packet's lanes at once. With no grid, anywhere in the pixel.
+inline void pixelStratum(const SampleKey& k, uint32_t sample, uint32_t grid, float& jx, float& jy, float& cell) {
   if (grid == 0) {
-    dx = sample1D(k, 0);
-    dy = sample1D(k, 1);
+    jx = sample1D(k, 0), jy = sample1D(k, 1), cell = 1.0f;
     return;
   }
-  const uint32_t cell = sample % (grid * grid);
-  dx = (float(cell % grid) + sample1D(k, 0)) / float(grid);
-  dy = (float(cell / grid) + sample1D(k, 1)) / float(grid);
+  const uint32_t c = sample % (grid * grid);
+  jx = float(c % grid) + sample1D(k, 0), jy = float(c / grid) + sample1D(k, 1), cell = float(grid);
+}
+
+// The sample of n at the middle of its pixel's grid (an odd grid's middle
+// stratum: 4 of 9), or kNoSample. The renderer takes it at the pixel's
+// centre along the lights' axes, as a one-sample render's, so adaptive
+// sampling's refining pass can reuse the first pass's.
+constexpr uint32_t kNoSample = ~0u;
+inline uint32_t middleSample(uint32_t n) {
+  const uint32_t grid = pixelGrid(n);
+  const uint32_t middle = (grid * grid - 1) / 2;
+  return grid >= 3 && grid % 2 == 1 && middle < n ? middle : kNoSample;
 }
 
 }  // namespace posetalk
