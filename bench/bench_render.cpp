@@ -18,8 +18,10 @@
 //
 // --shoulders adds the default scene's static torso, which synth renders
 // too (bench_render's figures are of the head alone without it).
+// --default-only times the default scene's setting alone: the quick way to
+// compare two builds run alternately.
 //
-//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]] [--no-psnr] [--shoulders]
+//   build/bench/bench_render [--frames 60] [--size 512] [--threads 0] [--contrast C ... [--spp N]] [--no-psnr] [--shoulders] [--default-only]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -48,11 +50,13 @@ int main(int argc, char** argv) {
   int extraSpp = 4;
   bool quality = true;     // --no-psnr: skip the 256-sample reference (quick timing runs)
   bool shoulders = false;  // --shoulders: the default scene's static torso too, as synth renders it
+  bool defaultOnly = false;  // --default-only: the default scene's setting alone (A/B timing runs)
   for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--no-psnr" || a == "--shoulders") {  // flags without a value
+    if (a == "--no-psnr" || a == "--shoulders" || a == "--default-only") {  // flags without a value
       if (a == "--no-psnr") quality = false;
-      else shoulders = true;
+      else if (a == "--shoulders") shoulders = true;
+      else defaultOnly = true;
       --i;
       continue;
     }
@@ -183,6 +187,7 @@ int main(int argc, char** argv) {
   std::vector<Setting> settings = {{1, 0, 0, 1}, {4, 0, 0, 1}, {spp, adaptive, 0, 1}, {spp, adaptive, interpolate, 1},
                                    {spp, adaptive, interpolate, defaults.interpolateLevels}};
   for (double c : contrasts) settings.push_back({extraSpp, c, interpolate, defaults.interpolateLevels});
+  if (defaultOnly) settings = {{spp, adaptive, interpolate, defaults.interpolateLevels}};
   double raw = 0, uniform4 = 0;
   for (const Setting& setting : settings) {
     const Scene scene = sceneWith(setting.spp, setting.contrast, setting.interpolate, setting.levels);
