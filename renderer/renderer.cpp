@@ -159,68 +159,74 @@ struct Renderer::Impl {
   // Marks the tiles the camera-space triangles' projections may touch. A
   // triangle reaching the camera's plane (z <= 1 mm) could project anywhere:
   // then every tile is marked. Each vertex is projected once (a vertex is
-  // a corner of six triangles), NaN for one at or behind that plane.
-  std::vector<Eigen::Vector2f> projected;
-  std::vector<int32_t> vertexTile;
+  // a corner of six triangles) into the range of tiles its box (its
+  // projection, +-kMargin) touches, clamped to the frame, and an outcode
+  // (which sides of the frame it lies beyond). A triangle's box is the union
+  // of its corners' (floor and clamping commute with min and max), and it
+  // misses the frame when all three lie beyond one side: a few integer
+  // operations per triangle, no floating point.
+  struct VertexTiles {
+    uint16_t x0, x1, y0, y1;  // tiles, inclusive
+    uint8_t flags;            // kLeft.. kBelow: beyond that side; kBehind: at or behind the camera's plane
+  };
+  static constexpr uint8_t kLeft = 1, kRight = 2, kAbove = 4, kBelow = 8, kBehind = 16, kAnywhere = 32;
+  std::vector<VertexTiles> vertexTiles;
   void markTiles(const float* cameraPositions, size_t vertexCount, const uint32_t* triangles, size_t count,
                  std::vector<uint8_t>& tiles) {
     const PinholeCamera& cam = s.camera;
     const int tilesX = (cam.width + kTile - 1) / kTile, tilesY = (cam.height + kTile - 1) / kTile;
     // Embree's hit may fall a rounding error outside the projected box.
     constexpr float kMargin = 0.5f;
-    // The one tile a vertex's box (its projection, +-kMargin) lies in, or -1
-    // when it straddles tiles or leaves the frame. A triangle whose corners
-    // all lie in one such tile (most of a dense head's) marks just that
-    // tile: what the bounding box below would mark, without working it out.
-    projected.resize(vertexCount);
-    vertexTile.resize(vertexCount);
+    vertexTiles.resize(vertexCount);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, vertexCount, 4096), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t v = r.begin(); v < r.end(); ++v) {
         const float* p = &cameraPositions[3 * v];
-        projected[v] = p[2] > 1.0f ? cam.project(Eigen::Vector3f(p[0], p[1], p[2]))
-                                   : Eigen::Vector2f::Constant(std::numeric_limits<float>::quiet_NaN());
-        const Eigen::Vector2f& q = projected[v];
-        int32_t tile = -1;
-        if (q.x() - kMargin >= 0 && q.y() - kMargin >= 0 && q.x() + kMargin < float(cam.width) &&
-            q.y() + kMargin < float(cam.height)) {  // false for NaN
-          const int tx = int((q.x() - kMargin) / kTile), ty = int((q.y() - kMargin) / kTile);
-          if (tx == int((q.x() + kMargin) / kTile) && ty == int((q.y() + kMargin) / kTile)) tile = ty * tilesX + tx;
+        VertexTiles& out = vertexTiles[v];
+        if (!(p[2] > 1.0f)) {
+          out = {0, 0, 0, 0, kBehind};
+          continue;
         }
-        vertexTile[v] = tile;
+        const Eigen::Vector2f q = cam.project(Eigen::Vector3f(p[0], p[1], p[2]));
+        if (!std::isfinite(q.x()) || !std::isfinite(q.y())) {  // its triangles could be anywhere
+          out = {0, 0, 0, 0, kAnywhere};
+          continue;
+        }
+        // floor(c / kTile) clamped to [0, last]: clamped first, the
+        // truncation is the floor (and no libm call).
+        auto tileOf = [](float c, int last) { return uint16_t(std::clamp(c / kTile, 0.0f, float(last))); };
+        out.x0 = tileOf(q.x() - kMargin, tilesX - 1), out.x1 = tileOf(q.x() + kMargin, tilesX - 1);
+        out.y0 = tileOf(q.y() - kMargin, tilesY - 1), out.y1 = tileOf(q.y() + kMargin, tilesY - 1);
+        out.flags = uint8_t((q.x() < -kMargin ? kLeft : 0) | (q.x() > float(cam.width) + kMargin ? kRight : 0) |
+                            (q.y() < -kMargin ? kAbove : 0) | (q.y() > float(cam.height) + kMargin ? kBelow : 0));
       }
     });
     // Each thread marks its own copy (no cache line shared between cores);
     // the copies are OR-ed, which does not depend on who marked what.
     tbb::enumerable_thread_specific<std::vector<uint8_t>> marks(std::vector<uint8_t>(tileCount + 1, 0));
     tbb::parallel_for(tbb::blocked_range<size_t>(0, count, 4096), [&](const tbb::blocked_range<size_t>& r) {
-      std::vector<uint8_t>& mine = marks.local();
+      // Raw pointers: a store through a vector<uint8_t>'s reference could
+      // alias the vectors' own pointers, which would be reloaded every time.
+      uint8_t* const mine = marks.local().data();
+      const VertexTiles* const corners = vertexTiles.data();
+      const size_t everywhere = tileCount;
       for (size_t t = r.begin(); t < r.end(); ++t) {
-        const int32_t one = vertexTile[triangles[3 * t]];
-        if (one >= 0 && one == vertexTile[triangles[3 * t + 1]] && one == vertexTile[triangles[3 * t + 2]]) {
-          mine[size_t(one)] = 1;
+        const VertexTiles &a = corners[triangles[3 * t]], &b = corners[triangles[3 * t + 1]], &c = corners[triangles[3 * t + 2]];
+        const uint8_t all = a.flags & b.flags & c.flags, any = a.flags | b.flags | c.flags;
+        if (all & kBehind) continue;  // wholly behind the camera
+        if (any & (kBehind | kAnywhere)) {
+          mine[everywhere] = 1;
           continue;
         }
-        float minX = std::numeric_limits<float>::infinity(), maxX = -minX, minY = minX, maxY = -minX;
-        int behind = 0;
-        for (int k = 0; k < 3; ++k) {
-          const Eigen::Vector2f& q = projected[triangles[3 * t + size_t(k)]];
-          if (std::isnan(q.x())) {
-            ++behind;
-            continue;
-          }
-          minX = std::min(minX, q.x()), maxX = std::max(maxX, q.x());
-          minY = std::min(minY, q.y()), maxY = std::max(maxY, q.y());
-        }
-        if (behind == 3) continue;  // wholly behind the camera
-        if (behind > 0 || !std::isfinite(minX + maxX + minY + maxY)) {
-          mine[tileCount] = 1;  // everywhere
+        if (all) continue;  // all three beyond one side of the frame (kAnywhere is not among them)
+        const int tx0 = std::min({a.x0, b.x0, c.x0}), tx1 = std::max({a.x1, b.x1, c.x1});
+        const int ty0 = std::min({a.y0, b.y0, c.y0}), ty1 = std::max({a.y1, b.y1, c.y1});
+        if (tx1 - tx0 <= 1 && ty1 - ty0 <= 1) {
+          // Nearly every triangle: its box's corner tiles are all of it,
+          // marked without a branch to mispredict (some twice).
+          mine[size_t(ty0) * size_t(tilesX) + size_t(tx0)] = 1, mine[size_t(ty0) * size_t(tilesX) + size_t(tx1)] = 1;
+          mine[size_t(ty1) * size_t(tilesX) + size_t(tx0)] = 1, mine[size_t(ty1) * size_t(tilesX) + size_t(tx1)] = 1;
           continue;
         }
-        if (maxX < -kMargin || maxY < -kMargin || minX > float(cam.width) + kMargin || minY > float(cam.height) + kMargin) continue;
-        const int tx0 = std::clamp(int(std::floor((minX - kMargin) / kTile)), 0, tilesX - 1);
-        const int tx1 = std::clamp(int(std::floor((maxX + kMargin) / kTile)), 0, tilesX - 1);
-        const int ty0 = std::clamp(int(std::floor((minY - kMargin) / kTile)), 0, tilesY - 1);
-        const int ty1 = std::clamp(int(std::floor((maxY + kMargin) / kTile)), 0, tilesY - 1);
         for (int ty = ty0; ty <= ty1; ++ty) {
           for (int tx = tx0; tx <= tx1; ++tx) mine[size_t(ty) * size_t(tilesX) + size_t(tx)] = 1;
         }
