@@ -449,11 +449,24 @@ struct Renderer::Impl {
     };
     arena->execute([&] {
       overTiles([&](size_t tile, int x0, int y0, int x1, int y1) {
+        // Only a tile near geometry is looked at, and of the others only
+        // the pixels beside one (their borders). A tile nothing reaches
+        // holds the plain background, unless there is an image.
         const bool near = nearGeometry[tile] != 0;
+        const bool traced = occupied[tile] || !s.backgroundImage.empty();
         for (int y = y0; y < y1; ++y) {
-          for (size_t p = size_t(y) * size_t(W) + size_t(x0); p < size_t(y) * size_t(W) + size_t(x1); ++p) {
-            display[p] = near ? luminance(&fb.rgb[3 * p]) : plain;
+          const size_t row = size_t(y) * size_t(W);
+          if (!near && y != y0 && y != y1 - 1) {
+            display[row + size_t(x0)] = display[row + size_t(x1 - 1)] = plain;
+            continue;
           }
+          float* const out = &display[row + size_t(x0)];
+          if (!traced) {
+            std::fill_n(out, x1 - x0, plain);
+            continue;
+          }
+          const float* const rgb = &fb.rgb[3 * (row + size_t(x0))];
+          for (int k = 0; k < x1 - x0; ++k) out[k] = luminance(rgb + 3 * k);
         }
       });
       overTiles([&](size_t tile, int x0, int y0, int x1, int y1) {
@@ -461,23 +474,60 @@ struct Renderer::Impl {
           for (int y = y0; y < y1; ++y) std::fill_n(&refine[size_t(y) * size_t(W) + size_t(x0)], x1 - x0, uint8_t(0));
           return;
         }
+        const float* const d = display.data();
+        const float* const alpha = fb.alpha.data();
+        uint8_t* const out = refine.data();
+        const size_t w = size_t(W);
         for (int y = y0; y < y1; ++y) {
-          const size_t row = size_t(y) * size_t(W);
-          for (int x = x0; x < x1; ++x) {
+          const size_t row = size_t(y) * w;
+          // A pixel on the frame's border has fewer than four neighbours.
+          auto bordered = [&](int x) {
             const size_t p = row + size_t(x);
-            const float a = fb.alpha[p];
-            float lo = display[p], hi = lo;
+            const float a = alpha[p];
+            float lo = d[p], hi = lo;
             bool edge = false;
             auto beside = [&](size_t q) {
-              edge = edge || fb.alpha[q] != a;
-              lo = std::min(lo, display[q]), hi = std::max(hi, display[q]);
+              edge = edge || alpha[q] != a;
+              lo = std::min(lo, d[q]), hi = std::max(hi, d[q]);
             };
             if (x > 0) beside(p - 1);
             if (x + 1 < W) beside(p + 1);
-            if (y > 0) beside(p - size_t(W));
-            if (y + 1 < H) beside(p + size_t(W));
-            refine[p] = edge || hi - lo > threshold;
+            if (y > 0) beside(p - w);
+            if (y + 1 < H) beside(p + w);
+            out[p] = edge || hi - lo > threshold;
+          };
+          if (y == 0 || y == H - 1) {
+            for (int x = x0; x < x1; ++x) bordered(x);
+            continue;
           }
+          const int xa = std::max(x0, 1), xb = std::min(x1, W - 1);
+          if (x0 < xa) bordered(x0);
+          // The rest four at a time, then one at a time, without a branch
+          // (min and max are exact, and the values neither NaN nor -0: the
+          // order they are taken in does not matter).
+          const __m128 limit = _mm_set1_ps(threshold);
+          int x = xa;
+          for (; x + 4 <= xb; x += 4) {
+            const size_t p = row + size_t(x);
+            const __m128 c = _mm_loadu_ps(d + p), l = _mm_loadu_ps(d + p - 1), r = _mm_loadu_ps(d + p + 1);
+            const __m128 u = _mm_loadu_ps(d + p - w), b = _mm_loadu_ps(d + p + w);
+            const __m128 lo = _mm_min_ps(_mm_min_ps(_mm_min_ps(c, l), _mm_min_ps(r, u)), b);
+            const __m128 hi = _mm_max_ps(_mm_max_ps(_mm_max_ps(c, l), _mm_max_ps(r, u)), b);
+            const __m128 a = _mm_loadu_ps(alpha + p);
+            const __m128 edge = _mm_or_ps(_mm_or_ps(_mm_cmpneq_ps(_mm_loadu_ps(alpha + p - 1), a), _mm_cmpneq_ps(_mm_loadu_ps(alpha + p + 1), a)),
+                                          _mm_or_ps(_mm_cmpneq_ps(_mm_loadu_ps(alpha + p - w), a), _mm_cmpneq_ps(_mm_loadu_ps(alpha + p + w), a)));
+            const int bits = _mm_movemask_ps(_mm_or_ps(edge, _mm_cmpgt_ps(_mm_sub_ps(hi, lo), limit)));
+            for (int k = 0; k < 4; ++k) out[p + size_t(k)] = uint8_t((bits >> k) & 1);
+          }
+          for (; x < xb; ++x) {
+            const size_t p = row + size_t(x);
+            const float a = alpha[p];
+            const float lo = std::min(std::min(std::min(d[p], d[p - 1]), std::min(d[p + 1], d[p - w])), d[p + w]);
+            const float hi = std::max(std::max(std::max(d[p], d[p - 1]), std::max(d[p + 1], d[p - w])), d[p + w]);
+            const bool edge = (alpha[p - 1] != a) | (alpha[p + 1] != a) | (alpha[p - w] != a) | (alpha[p + w] != a);
+            out[p] = edge | (hi - lo > threshold);
+          }
+          if (xb < x1) bordered(xb);
         }
       });
     });
