@@ -553,17 +553,21 @@ struct Renderer::Impl {
     const int tilesX = (W + kTile - 1) / kTile;
     const bool quarter = s.interpolateLevels >= 2;  // one pixel of each 2x2 square, else a checkerboard
     traceFirst.resize(size_t(W) * size_t(H));
-    for (int y = 0; y < H; ++y) {
-      uint8_t* row = &traceFirst[size_t(y) * size_t(W)];
-      for (int x0 = 0; x0 < W; x0 += kTile) {
-        const int x1 = std::min(W, x0 + kTile);
-        if (!occupied[size_t((y / kTile) * tilesX + x0 / kTile)]) {
-          std::fill(row + x0, row + x1, uint8_t(1));  // background tiles: all of it, untraced
-          continue;
+    arena->execute([&] {
+      tbb::parallel_for(tbb::blocked_range<int>(0, H, 16), [&](const tbb::blocked_range<int>& r) {
+        for (int y = r.begin(); y < r.end(); ++y) {
+          uint8_t* row = &traceFirst[size_t(y) * size_t(W)];
+          for (int x0 = 0; x0 < W; x0 += kTile) {
+            const int x1 = std::min(W, x0 + kTile);
+            if (!occupied[size_t((y / kTile) * tilesX + x0 / kTile)]) {
+              std::fill(row + x0, row + x1, uint8_t(1));  // background tiles: all of it, untraced
+              continue;
+            }
+            for (int x = x0; x < x1; ++x) row[x] = quarter ? ((x | y) & 1) == 0 : ((x + y) & 1) == 0;
+          }
         }
-        for (int x = x0; x < x1; ++x) row[x] = quarter ? ((x | y) & 1) == 0 : ((x + y) & 1) == 0;
-      }
-    }
+      });
+    });
   }
   // diagonal: fill the pixels at odd (x, y) from their four diagonal
   // neighbours (the quarter grid's); else those at odd x + y from the four
@@ -571,7 +575,7 @@ struct Renderer::Impl {
   void fillBetween(Framebuffer& fb, uint32_t aovs, bool diagonal) {
     const int W = s.camera.width, H = s.camera.height;
     const int tilesX = (W + kTile - 1) / kTile;
-    traceSecond.assign(size_t(W) * size_t(H), 0);
+    traceSecond.resize(size_t(W) * size_t(H));  // cleared row by row below
     const float threshold = s.interpolateContrast;
     auto mean = [](std::vector<float>& v, size_t p, const size_t (&q)[4], int channels) {
       for (int c = 0; c < channels; ++c) {
@@ -579,11 +583,21 @@ struct Renderer::Impl {
         v[size_t(channels) * p + size_t(c)] = ((at(q[0]) + at(q[1])) + (at(q[2]) + at(q[3]))) * 0.25f;
       }
     };
+    // Raw pointers: the mask stores (bytes) could alias a vector's own
+    // pointers, which the compiler would then reload at every access.
+    const float* const alpha = fb.alpha.data();
+    float* const rgb = fb.rgb.data();
+    uint8_t* const second = traceSecond.data();
+    uint8_t* const traced = sampled.data();
+    // The last pixel's colour is read as three floats: a four-float load
+    // there would run past the frame.
+    const size_t lastPixel = size_t(W) * size_t(H) - 1;
+    const __m128 zero = _mm_setzero_ps(), limit = _mm_set1_ps(threshold), quarter = _mm_set1_ps(0.25f);
     arena->execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, H, 4), [&](const tbb::blocked_range<int>& r) {
         for (int y = r.begin(); y < r.end(); ++y) {
-          if (diagonal && (y & 1) == 0) continue;
-          // The pixels to fill: at odd x (diagonal), or where x + y is odd, of the tiles geometry reaches.
+          std::fill_n(second + size_t(y) * size_t(W), W, uint8_t(0));
+          if (diagonal && (y & 1) == 0) continue;          // The pixels to fill: at odd x (diagonal), or where x + y is odd, of the tiles geometry reaches.
           for (int x = diagonal ? 1 : 1 - (y & 1); x < W; x += 2) {
             if (!occupied[size_t((y / kTile) * tilesX + x / kTile)]) {
               x = (x / kTile + 1) * kTile + (x & 1) - 2;  // to the next tile, the same parity
@@ -591,25 +605,38 @@ struct Renderer::Impl {
             }
             const size_t p = size_t(y) * size_t(W) + size_t(x);
             if (x == 0 || y == 0 || x == W - 1 || y == H - 1) {  // fewer than four neighbours
-              traceSecond[p] = sampled[p] = 1;
+              second[p] = traced[p] = 1;
               continue;
             }
             const size_t corners[4] = {p - size_t(W) - 1, p - size_t(W) + 1, p + size_t(W) - 1, p + size_t(W) + 1};
             const size_t beside[4] = {p - 1, p + 1, p - size_t(W), p + size_t(W)};
             const size_t(&q)[4] = diagonal ? corners : beside;
-            const float a = fb.alpha[q[0]];
-            bool agree = (a == 0 || a == 1) && a == fb.alpha[q[1]] && a == fb.alpha[q[2]] && a == fb.alpha[q[3]];
-            for (int c = 0; c < 3 && agree; ++c) {
-              float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-              for (size_t n : q) lo = std::min(lo, fb.rgb[3 * n + size_t(c)]), hi = std::max(hi, fb.rgb[3 * n + size_t(c)]);
-              // sqrt is monotonic: the span of the square roots is that of the extremes'.
-              agree = std::sqrt(std::max(0.0f, hi)) - std::sqrt(std::max(0.0f, lo)) <= threshold;
-            }
-            if (!agree) {
-              traceSecond[p] = sampled[p] = 1;
+            const float a = alpha[q[0]];
+            if (!((a == 0 || a == 1) && a == alpha[q[1]] && a == alpha[q[2]] && a == alpha[q[3]])) {
+              second[p] = traced[p] = 1;
               continue;
             }
-            mean(fb.rgb, p, q, 3);
+            // The three channels at once (the fourth lane, the next pixel's
+            // red, is not used): each channel's span of display-referred
+            // values, the square roots of the extremes (sqrt is monotonic),
+            // within the threshold; then the mean, summed as
+            // (q0 + q1) + (q2 + q3). The same operations as one channel at
+            // a time, so the same bits.
+            auto colour = [&](size_t n) {
+              return n < lastPixel ? _mm_loadu_ps(rgb + 3 * n) : _mm_setr_ps(rgb[3 * n], rgb[3 * n + 1], rgb[3 * n + 2], 0.0f);
+            };
+            const __m128 c0 = colour(q[0]), c1 = colour(q[1]), c2 = colour(q[2]), c3 = colour(q[3]);
+            const __m128 lo = _mm_min_ps(_mm_min_ps(c0, c1), _mm_min_ps(c2, c3));
+            const __m128 hi = _mm_max_ps(_mm_max_ps(c0, c1), _mm_max_ps(c2, c3));
+            const __m128 span = _mm_sub_ps(_mm_sqrt_ps(_mm_max_ps(hi, zero)), _mm_sqrt_ps(_mm_max_ps(lo, zero)));
+            if ((_mm_movemask_ps(_mm_cmple_ps(span, limit)) & 7) != 7) {
+              second[p] = traced[p] = 1;
+              continue;
+            }
+            const __m128 m = _mm_mul_ps(_mm_add_ps(_mm_add_ps(c0, c1), _mm_add_ps(c2, c3)), quarter);
+            alignas(16) float out[4];
+            _mm_store_ps(out, m);
+            rgb[3 * p] = out[0], rgb[3 * p + 1] = out[1], rgb[3 * p + 2] = out[2];
             fb.alpha[p] = a;
             if (a == 0) continue;  // AOVs hold only hits
             if (aovs & kAovDepth) mean(fb.depth, p, q, 1);
