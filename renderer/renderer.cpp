@@ -1129,9 +1129,12 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
   const bool adaptive = d.s.adaptiveContrast > 0 && spp > 1;
   auto pass = [&](uint32_t samples, const uint8_t* only, bool centre, const uint8_t* reuse = nullptr) {
     d.arena->execute([&] {
-      tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 1), [&](const tbb::blocked_range<int>& r) {
+      // Runs of four tiles, split no further: the passes after the first
+      // leave most tiles with little or nothing to do, and the auto
+      // partitioner's chunks then balance worse (bench_render: 1% slower).
+      tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 4), [&](const tbb::blocked_range<int>& r) {
         for (int t = r.begin(); t < r.end(); ++t) d.renderTile(t, frame, out, aovs, samples, only, centre, reuse);
-      });
+      }, tbb::simple_partitioner());
     });
   };
   if (!adaptive) {
