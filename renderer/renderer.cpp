@@ -243,7 +243,9 @@ struct Renderer::Impl {
     const int w = mesh.textureWidth, h = mesh.textureHeight;
     const float x = std::clamp(u, 0.0f, 1.0f) * float(w) - 0.5f;
     const float y = (1.0f - std::clamp(v, 0.0f, 1.0f)) * float(h) - 0.5f;
-    const int x0 = std::clamp(int(std::floor(x)), 0, w - 1), y0 = std::clamp(int(std::floor(y)), 0, h - 1);
+    // x, y >= -0.5: truncation is the floor wherever the clamp keeps it
+    // (both give 0 on [-0.5, 0)), without a libm call.
+    const int x0 = std::clamp(int(x), 0, w - 1), y0 = std::clamp(int(y), 0, h - 1);
     const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
     const float fx = std::clamp(x - float(x0), 0.0f, 1.0f), fy = std::clamp(y - float(y0), 0.0f, 1.0f);
     if (!mesh.textureSrgb8.empty()) {
