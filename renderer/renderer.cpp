@@ -262,8 +262,9 @@ struct Renderer::Impl {
     return (at(x0, y0) * (1 - fx) + at(x1, y0) * fx) * (1 - fy) + (at(x0, y1) * (1 - fx) + at(x1, y1) * fx) * fy;
   }
 
-  // Rays traced by the current tile; added to `rays` once per tile, because
-  // an atomic increment per ray makes the cores fight over one cache line.
+  // Rays traced by the current run of tiles; added to `rays` once per run,
+  // because an atomic increment per ray (or even per tile) makes the cores
+  // fight over one cache line.
   static thread_local uint64_t tileRays;
 
   struct Surface {
@@ -678,7 +679,6 @@ struct Renderer::Impl {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    tileRays = 0;
 
     // Per-thread scratch, reused from tile to tile (no allocation per tile).
     struct Scratch {
@@ -1014,7 +1014,6 @@ struct Renderer::Impl {
       if (aovs & kAovAlbedo) Eigen::Map<Eigen::Vector3f>(&fb.albedo[3 * p]) = alb[u] * inv;
       if (aovs & kAovUv) Eigen::Map<Eigen::Vector2f>(&fb.uv[2 * p]) = uvs[u] * inv;
     }
-    rays.fetch_add(tileRays, std::memory_order_relaxed);
   }
 };
 
@@ -1129,13 +1128,19 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
   d.rays = 0;
   const uint32_t spp = uint32_t(std::max(1, d.s.samplesPerPixel));
   const bool adaptive = d.s.adaptiveContrast > 0 && spp > 1;
-  auto pass = [&](uint32_t samples, const uint8_t* only, bool centre, const uint8_t* reuse = nullptr) {
+  // `work` (per tile, or null: all of them): the only tiles `only` can mark.
+  auto pass = [&](uint32_t samples, const uint8_t* only, bool centre, const uint8_t* reuse = nullptr,
+                  const uint8_t* work = nullptr) {
     d.arena->execute([&] {
       // Runs of four tiles, split no further: the passes after the first
       // leave most tiles with little or nothing to do, and the auto
       // partitioner's chunks then balance worse (bench_render: 1% slower).
       tbb::parallel_for(tbb::blocked_range<int>(0, tiles, 4), [&](const tbb::blocked_range<int>& r) {
-        for (int t = r.begin(); t < r.end(); ++t) d.renderTile(t, frame, out, aovs, samples, only, centre, reuse);
+        Impl::tileRays = 0;
+        for (int t = r.begin(); t < r.end(); ++t) {
+          if (!work || work[t]) d.renderTile(t, frame, out, aovs, samples, only, centre, reuse);
+        }
+        if (Impl::tileRays) d.rays.fetch_add(Impl::tileRays, std::memory_order_relaxed);
       }, tbb::simple_partitioner());
     });
   };
@@ -1151,10 +1156,10 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
       sampled = d.traceFirst;  // and fillBetween marks those it leaves to be traced
       if (d.s.interpolateLevels >= 2) {
         d.fillBetween(out, aovs, true);
-        pass(1, d.traceSecond.data(), true);
+        pass(1, d.traceSecond.data(), true, nullptr, d.occupied.data());  // fills stay in tiles geometry reaches
       }
       d.fillBetween(out, aovs, false);
-      pass(1, d.traceSecond.data(), true);
+      pass(1, d.traceSecond.data(), true, nullptr, d.occupied.data());
     } else {
       pass(1, nullptr, true);
       sampled.assign(pixels, 1);
@@ -1164,7 +1169,7 @@ void Renderer::render(uint32_t frame, Framebuffer& out, uint32_t aovs) {
     // instead of tracing it again. Not with AOVs: the frame holds their
     // mean, normalized, not the sample's own values.
     const bool reuse = aovs == kAovNone && middleSample(spp) != kNoSample;
-    pass(spp, d.refine.data(), false, reuse ? sampled.data() : nullptr);
+    pass(spp, d.refine.data(), false, reuse ? sampled.data() : nullptr, d.nearGeometry.data());
   }
   d.lastRays = d.rays.load();
 }
