@@ -693,14 +693,25 @@ struct Renderer::Impl {
     if (!occupied[size_t(tile)]) {
       // Nothing can be hit here: every sample sees the background, which is
       // what tracing them would give.
+      // Summed as the samples would be: the same bits. Without a background
+      // image every pixel's is the same, worked out once.
+      auto background = [&](int x, int y) {
+        Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+        for (uint32_t k = 0; k < spp; ++k) sum += backgroundAt(x, y);
+        return Eigen::Vector3f(sum / float(spp));
+      };
+      const bool plain = s.backgroundImage.empty();
+      const Eigen::Vector3f colour = background(x0, y0);
+      float* const rgb = fb.rgb.data();
+      float* const alpha = fb.alpha.data();
       for (int y = y0; y < y1; ++y) {
+        const size_t row = size_t(y) * size_t(cam.width);
         for (int x = x0; x < x1; ++x) {
-          const size_t p = size_t(y) * size_t(cam.width) + size_t(x);
+          const size_t p = row + size_t(x);
           if (only && !only[p]) continue;
-          Eigen::Vector3f sum = Eigen::Vector3f::Zero();  // summed as the samples would be: the same bits
-          for (uint32_t k = 0; k < spp; ++k) sum += backgroundAt(x, y);
-          Eigen::Map<Eigen::Vector3f>(&fb.rgb[3 * p]) = sum / float(spp);
-          fb.alpha[p] = 0;
+          const Eigen::Vector3f c = plain ? colour : background(x, y);
+          rgb[3 * p] = c.x(), rgb[3 * p + 1] = c.y(), rgb[3 * p + 2] = c.z();
+          alpha[p] = 0;
         }
       }
       return;
