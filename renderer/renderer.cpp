@@ -750,11 +750,13 @@ struct Renderer::Impl {
     // summed in j order, so each pixel sums its samples in index order.
     const uint32_t perBatch = std::clamp(uint32_t(kBatchSamples / un), 1u, spp);
     t.rgb.assign(un, Eigen::Vector3f::Zero());
-    t.nrm.assign(un, Eigen::Vector3f::Zero());
-    t.alb.assign(un, Eigen::Vector3f::Zero());
-    t.uvs.assign(un, Eigen::Vector2f::Zero());
-    t.depth.assign(un, 0.0f);
     t.hits.assign(un, 0);
+    if (aovs != kAovNone) {  // (only summed when asked for)
+      t.nrm.assign(un, Eigen::Vector3f::Zero());
+      t.alb.assign(un, Eigen::Vector3f::Zero());
+      t.uvs.assign(un, Eigen::Vector2f::Zero());
+      t.depth.assign(un, 0.0f);
+    }
     auto& rgb = t.rgb;
     auto& nrm = t.nrm;
     auto& alb = t.alb;
