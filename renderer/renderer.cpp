@@ -96,9 +96,15 @@ struct Renderer::Impl {
   std::vector<StaticMesh> props;
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  // One Embree geometry holds the head's triangles and after them the
+  // props' (static vertices after the head's in `positions`): a scene of
+  // two geometries costs Embree a two-level build at every commit (0.2 ms a
+  // frame with the shoulders) and its rays a second level.
   RTCGeometry head = nullptr;
   unsigned headId = RTC_INVALID_GEOMETRY_ID;
-  std::vector<unsigned> propIds;
+  std::vector<uint32_t> sceneTriangles;  // the head's, then each prop's, vertex indices into `positions`
+  std::vector<uint32_t> propStart;       // the first triangle of each prop, and one past the last
+  size_t headTriangles() const { return mesh.triangles.size() / 3; }
   // Tiles a camera ray can hit something in (1) or not (0): those a
   // projected triangle's bounding box touches, the props' marked once and
   // the head's each frame. A tile no geometry reaches is background without
@@ -297,8 +303,9 @@ struct Renderer::Impl {
     sf.gloss = 1;
     sf.uv.setZero();
     sf.position = Eigen::Vector3f(0, 0, 0) + dir * rh.ray.tfar[l];
-    const unsigned geomID = rh.hit.geomID[l], primID = rh.hit.primID[l];
-    if (geomID == headId) {
+    const unsigned primID = rh.hit.primID[l];
+    const bool onHead = primID < headTriangles();
+    if (onHead) {
       const uint32_t* i = &mesh.triangles[3 * size_t(primID)];
       const float u = rh.hit.u[l], v = rh.hit.v[l], w = 1.0f - u - v;
       auto interp3 = [&](const std::vector<float>& a) {
@@ -321,7 +328,7 @@ struct Renderer::Impl {
       sf.albedo = sf.albedo.cwiseProduct(sf.material->albedoScale);
     } else {
       size_t p = 0;
-      while (p < propIds.size() && propIds[p] != geomID) ++p;
+      while (p + 2 < propStart.size() && propStart[p + 1] <= primID) ++p;
       sf.normal = Eigen::Vector3f(rh.hit.Ng_x[l], rh.hit.Ng_y[l], rh.hit.Ng_z[l]).normalized();
       sf.albedo = props[p].albedo;
       sf.material = &kPropMaterial;
@@ -329,7 +336,7 @@ struct Renderer::Impl {
     const bool behind = sf.normal.dot(dir) > 0;
     if (behind) sf.normal = -sf.normal;  // seen from behind (mouth walls)
     sf.origin = sf.position;
-    if (geomID == headId) {
+    if (onHead) {
       // Secondary rays start on the smooth surface the vertex normals
       // describe, not on the flat triangle (Hanika, "Hacking the shadow
       // terminator", Ray Tracing Gems II ch. 4): from the flat one, a point
@@ -1064,35 +1071,34 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   rtcSetSceneBuildQuality(d.scene, RTC_BUILD_QUALITY_LOW);
 
   const size_t nv = size_t(d.mesh.vertexCount);
-  d.positions.assign(nv * 3 + 4, 0.0f);  // +padding: Embree reads vertices with 16-byte loads
+  size_t vertices = nv;
+  d.sceneTriangles = d.mesh.triangles;
+  d.propStart.push_back(uint32_t(d.headTriangles()));
+  for (const StaticMesh& p : d.props) {
+    for (uint32_t i : p.triangles) d.sceneTriangles.push_back(uint32_t(vertices) + i);
+    vertices += p.positions.size() / 3;
+    d.propStart.push_back(uint32_t(d.sceneTriangles.size() / 3));
+  }
+  d.positions.assign(vertices * 3 + 4, 0.0f);  // +padding: Embree reads vertices with 16-byte loads
+  float* prop = d.positions.data() + nv * 3;
+  for (const StaticMesh& p : d.props) prop = std::copy(p.positions.begin(), p.positions.end(), prop);
   d.normals.assign(nv * 3, 0.0f);
   d.buildAdjacency();
   d.head = rtcNewGeometry(d.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   rtcSetSharedGeometryBuffer(d.head, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, d.positions.data(), 0,
-                             3 * sizeof(float), nv);
-  rtcSetSharedGeometryBuffer(d.head, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, d.mesh.triangles.data(), 0,
-                             3 * sizeof(uint32_t), d.mesh.triangles.size() / 3);
+                             3 * sizeof(float), vertices);
+  rtcSetSharedGeometryBuffer(d.head, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, d.sceneTriangles.data(), 0,
+                             3 * sizeof(uint32_t), d.sceneTriangles.size() / 3);
   // The topology never changes, only the vertices: refit the BVH each frame.
   rtcSetGeometryBuildQuality(d.head, RTC_BUILD_QUALITY_REFIT);
   rtcCommitGeometry(d.head);
   d.headId = rtcAttachGeometry(d.scene, d.head);
   rtcReleaseGeometry(d.head);
-  for (StaticMesh& p : d.props) {
-    RTCGeometry g = rtcNewGeometry(d.device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    p.positions.resize(p.positions.size() + 4, 0.0f);  // padding, as above
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, p.positions.data(), 0,
-                               3 * sizeof(float), (p.positions.size() - 4) / 3);
-    rtcSetSharedGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, p.triangles.data(), 0,
-                               3 * sizeof(uint32_t), p.triangles.size() / 3);
-    rtcCommitGeometry(g);
-    d.propIds.push_back(rtcAttachGeometry(d.scene, g));
-    rtcReleaseGeometry(g);
-  }
   const PinholeCamera& cam = d.s.camera;
   d.tileCount = size_t((cam.width + kTile - 1) / kTile) * size_t((cam.height + kTile - 1) / kTile);
   d.propTiles.assign(d.tileCount, 0);
   d.arena->execute([&] {
-    for (const StaticMesh& p : d.props) d.markTiles(p.positions.data(), (p.positions.size() - 4) / 3, p.triangles.data(), p.triangles.size() / 3, d.propTiles);
+    for (const StaticMesh& p : d.props) d.markTiles(p.positions.data(), p.positions.size() / 3, p.triangles.data(), p.triangles.size() / 3, d.propTiles);
   });
 }
 

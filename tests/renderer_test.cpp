@@ -145,6 +145,34 @@ TEST(Renderer, ShadowsDarkenWhatTheyShouldOnly) {
   EXPECT_GT(darker, 1.0) << "the occluder's shadow should darken the sphere";
 }
 
+TEST(Renderer, EachPropKeepsItsOwnColour) {
+  // The props share one Embree geometry with the head (after its
+  // triangles): a hit must still find its own prop's albedo, and the head
+  // its own shading. Two walls side by side behind a sphere, red and blue,
+  // lit by the ambient term alone (white), so each pixel is its albedo times
+  // the same irradiance.
+  std::vector<float> pos;
+  RenderSettings s = smallSettings(64);
+  auto wall = [](float x0, float x1, const Eigen::Vector3f& albedo) {
+    StaticMesh m;
+    m.positions = {x0, -200, 1200, x1, -200, 1200, x1, 200, 1200, x0, 200, 1200};
+    m.triangles = {0, 1, 2, 0, 2, 3};
+    m.albedo = albedo;
+    return m;
+  };
+  Renderer r(s, sphereMesh(16, 32, pos, 60), {wall(-300, 0, {0.8f, 0.1f, 0.1f}), wall(0, 300, {0.1f, 0.1f, 0.8f})});
+  r.setHead(pos.data(), poseToTransform(at(800)));
+  Framebuffer fb;
+  r.render(0, fb);
+  auto pixel = [&](int x, int y) { return Eigen::Map<const Eigen::Vector3f>(&fb.rgb[3 * (size_t(y) * 64 + size_t(x))]); };
+  const Eigen::Vector3f left = pixel(4, 32), right = pixel(59, 32), centre = pixel(32, 32);
+  EXPECT_GT(left.x(), 4 * left.z()) << "the left wall is red";
+  EXPECT_GT(right.z(), 4 * right.x()) << "the right wall is blue";
+  EXPECT_NEAR(left.x(), right.z(), 1e-6f) << "the same irradiance on both";
+  EXPECT_NEAR(centre.x(), centre.z(), 1e-6f) << "the sphere in the middle is grey";
+  EXPECT_EQ(fb.alpha[32 * 64 + 4], 1.0f);
+}
+
 // A coarse mesh's triangles cut inside the smooth surface its vertex normals
 // describe. A shadow ray from the flat triangle can meet the neighbouring
 // triangles, so points the shading calls lit came out shadowed in
