@@ -111,7 +111,7 @@ struct Renderer::Impl {
   // tracing -- most of a portrait frame.
   size_t tileCount = 0;
   std::vector<uint8_t> propTiles, occupied;
-  std::vector<float> positions;  // camera space, +1 element of padding for SSE loads
+  std::vector<float> positions;  // camera space, the head's then the props', +4 floats of padding for SSE loads
   std::vector<float> normals;    // per vertex
   Eigen::Vector3f strandDirection{0, -1, 0};  // camera space: hair's, see strandAt
   std::unique_ptr<tbb::task_arena> arena;
@@ -599,15 +599,13 @@ struct Renderer::Impl {
     float* const rgb = fb.rgb.data();
     uint8_t* const second = traceSecond.data();
     uint8_t* const traced = sampled.data();
-    // The last pixel's colour is read as three floats: a four-float load
-    // there would run past the frame.
-    const size_t lastPixel = size_t(W) * size_t(H) - 1;
     const __m128 zero = _mm_setzero_ps(), limit = _mm_set1_ps(threshold), quarter = _mm_set1_ps(0.25f);
     arena->execute([&] {
       tbb::parallel_for(tbb::blocked_range<int>(0, H, 4), [&](const tbb::blocked_range<int>& r) {
         for (int y = r.begin(); y < r.end(); ++y) {
           std::fill_n(second + size_t(y) * size_t(W), W, uint8_t(0));
-          if (diagonal && (y & 1) == 0) continue;          // The pixels to fill: at odd x (diagonal), or where x + y is odd, of the tiles geometry reaches.
+          if (diagonal && (y & 1) == 0) continue;
+          // The pixels to fill: at odd x (diagonal), or where x + y is odd, of the tiles geometry reaches.
           for (int x = diagonal ? 1 : 1 - (y & 1); x < W; x += 2) {
             if (!occupied[size_t((y / kTile) * tilesX + x / kTile)]) {
               x = (x / kTile + 1) * kTile + (x & 1) - 2;  // to the next tile, the same parity
@@ -626,14 +624,17 @@ struct Renderer::Impl {
               second[p] = traced[p] = 1;
               continue;
             }
-            // The three channels at once (the fourth lane, the next pixel's
-            // red, is not used): each channel's span of display-referred
-            // values, the square roots of the extremes (sqrt is monotonic),
-            // within the threshold; then the mean, summed as
-            // (q0 + q1) + (q2 + q3). The same operations as one channel at
-            // a time, so the same bits.
+            // The three channels at once (a fourth lane of 0, unused): each
+            // channel's span of display-referred values, the square roots of
+            // the extremes (sqrt is monotonic), within the threshold; then
+            // the mean, summed as (q0 + q1) + (q2 + q3). The same operations
+            // as one channel at a time, so the same bits. A neighbour's
+            // colour is loaded as two floats and one, never a four-float
+            // load: its fourth float is the next pixel's, which another
+            // thread may be filling in this pass.
             auto colour = [&](size_t n) {
-              return n < lastPixel ? _mm_loadu_ps(rgb + 3 * n) : _mm_setr_ps(rgb[3 * n], rgb[3 * n + 1], rgb[3 * n + 2], 0.0f);
+              const __m128 rg = _mm_loadl_pi(zero, reinterpret_cast<const __m64*>(rgb + 3 * n));
+              return _mm_movelh_ps(rg, _mm_load_ss(rgb + 3 * n + 2));
             };
             const __m128 c0 = colour(q[0]), c1 = colour(q[1]), c2 = colour(q[2]), c3 = colour(q[3]);
             const __m128 lo = _mm_min_ps(_mm_min_ps(c0, c1), _mm_min_ps(c2, c3));
