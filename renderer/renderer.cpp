@@ -101,7 +101,6 @@ struct Renderer::Impl {
   // two geometries costs Embree a two-level build at every commit (0.2 ms a
   // frame with the shoulders) and its rays a second level.
   RTCGeometry head = nullptr;
-  unsigned headId = RTC_INVALID_GEOMETRY_ID;
   std::vector<uint32_t> sceneTriangles;  // the head's, then each prop's, vertex indices into `positions`
   std::vector<uint32_t> propStart;       // the first triangle of each prop, and one past the last
   size_t headTriangles() const { return mesh.triangles.size() / 3; }
@@ -490,8 +489,9 @@ struct Renderer::Impl {
         const size_t w = size_t(W);
         for (int y = y0; y < y1; ++y) {
           const size_t row = size_t(y) * w;
-          // A pixel on the frame's border has fewer than four neighbours.
-          auto bordered = [&](int x) {
+          // One pixel, with as many of its four neighbours as it has (fewer
+          // on the frame's border).
+          auto one = [&](int x) {
             const size_t p = row + size_t(x);
             const float a = alpha[p];
             float lo = d[p], hi = lo;
@@ -507,14 +507,14 @@ struct Renderer::Impl {
             out[p] = edge || hi - lo > threshold;
           };
           if (y == 0 || y == H - 1) {
-            for (int x = x0; x < x1; ++x) bordered(x);
+            for (int x = x0; x < x1; ++x) one(x);
             continue;
           }
           const int xa = std::max(x0, 1), xb = std::min(x1, W - 1);
-          if (x0 < xa) bordered(x0);
-          // The rest four at a time, then one at a time, without a branch
-          // (min and max are exact, and the values neither NaN nor -0: the
-          // order they are taken in does not matter).
+          if (x0 < xa) one(x0);
+          // The interior four at a time (min and max are exact, and the
+          // values neither NaN nor -0: the order they are taken in does not
+          // matter), the rest of the row one at a time.
           const __m128 limit = _mm_set1_ps(threshold);
           int x = xa;
           for (; x + 4 <= xb; x += 4) {
@@ -529,15 +529,7 @@ struct Renderer::Impl {
             const int bits = _mm_movemask_ps(_mm_or_ps(edge, _mm_cmpgt_ps(_mm_sub_ps(hi, lo), limit)));
             for (int k = 0; k < 4; ++k) out[p + size_t(k)] = uint8_t((bits >> k) & 1);
           }
-          for (; x < xb; ++x) {
-            const size_t p = row + size_t(x);
-            const float a = alpha[p];
-            const float lo = std::min(std::min(std::min(d[p], d[p - 1]), std::min(d[p + 1], d[p - w])), d[p + w]);
-            const float hi = std::max(std::max(std::max(d[p], d[p - 1]), std::max(d[p + 1], d[p - w])), d[p + w]);
-            const bool edge = (alpha[p - 1] != a) | (alpha[p + 1] != a) | (alpha[p - w] != a) | (alpha[p + w] != a);
-            out[p] = edge | (hi - lo > threshold);
-          }
-          if (xb < x1) bordered(xb);
+          for (; x < x1; ++x) one(x);
         }
       });
     });
@@ -700,9 +692,9 @@ struct Renderer::Impl {
     static thread_local Scratch t;
     if (!occupied[size_t(tile)]) {
       // Nothing can be hit here: every sample sees the background, which is
-      // what tracing them would give.
-      // Summed as the samples would be: the same bits. Without a background
-      // image every pixel's is the same, worked out once.
+      // what tracing them would give, summed as the samples would be (the
+      // same bits). Without a background image every pixel's is the same,
+      // worked out once.
       auto background = [&](int x, int y) {
         Eigen::Vector3f sum = Eigen::Vector3f::Zero();
         for (uint32_t k = 0; k < spp; ++k) sum += backgroundAt(x, y);
@@ -1093,7 +1085,7 @@ Renderer::Renderer(const RenderSettings& settings, RenderMesh head, std::vector<
   // The topology never changes, only the vertices: refit the BVH each frame.
   rtcSetGeometryBuildQuality(d.head, RTC_BUILD_QUALITY_REFIT);
   rtcCommitGeometry(d.head);
-  d.headId = rtcAttachGeometry(d.scene, d.head);
+  rtcAttachGeometry(d.scene, d.head);
   rtcReleaseGeometry(d.head);
   const PinholeCamera& cam = d.s.camera;
   d.tileCount = size_t((cam.width + kTile - 1) / kTile) * size_t((cam.height + kTile - 1) / kTile);
